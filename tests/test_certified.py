@@ -10,10 +10,8 @@ The figures in comments were measured with PoCL's CPU device.
 import doctest
 import functools
 import math
-import sys
 import zlib
 from fractions import Fraction
-from pathlib import Path
 
 import flint
 import numpy as np
@@ -21,11 +19,9 @@ import pytest
 import sympy
 
 import algcl
+from algcl import certify
+from algcl.certify import ON_SURFACE, Rays, certified_first_root, ray_polynomial
 from algcl.kernel import SOLVERS
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import certify  # noqa: E402
-from certify import ON_SURFACE, Rays, certified_first_root, ray_polynomial  # noqa: E402
 
 # A torus about the z axis: R = 1, r = 1/2, so R^2 - r^2 = 3/4 is exact and the kernel sees the same
 # surface as the truth.
