@@ -1,4 +1,5 @@
-"""A small cache of generated artefacts, keyed by content hash (the key includes a version).
+"""A small cache of generated artefacts, keyed by content hash (the key includes the compiler's
+version and its options, such as the coefficient form: see ``compiler._structure_key``).
 
 Compiled binaries are left to PoCL's own kernel cache; this one keeps what is slow to make in Python:
 the compiled surface. ``ALGCL_NO_CACHE=1`` switches it off; ``ALGCL_CACHE_DIR`` moves it. A corrupt or

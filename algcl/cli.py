@@ -120,6 +120,9 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compile", help="print the generated OpenCL and the operation counts")
     c.add_argument("surface", help=".eq file or shipped surface name")
     c.add_argument("--kernel", action="store_true", help="print the whole program, not just the surface")
+    c.add_argument("--coefficients", choices=("auto", "expanded", "tree"), default="auto",
+                   help="the ray coefficients expanded exactly (the paper's way), from the equation's "
+                   "own tree per ray, or the cheaper of the two (default: auto)")
     run_options(c)
 
     b = sub.add_parser("bench", help="benchmark OpenCL devices on a fixed suite of surfaces")
@@ -236,7 +239,7 @@ def _compile(args) -> None:
     from .kernel import program_source, solver_for
     from .scene import load
 
-    scene = load(args.surface)
+    scene = load(args.surface, args.coefficients)
     s = scene.surface
     solver = solver_for(args.solver, s.max_part_degree)
     if args.kernel:
@@ -248,11 +251,26 @@ def _compile(args) -> None:
     factors = ", ".join(f"degree {d}" + (f" (to the power {e} in P: drawn once)" if e > 1 else "")
                         for d, e in zip(s.part_degrees, s.multiplicities))
     print(f"   irreducible factors, each intersected on its own: {factors}")
-    for part in ("coefficients", "gradient"):
-        before, after = s.counts[part]["before"], s.counts[part]["after"]
+    for part, count in (("coefficients", "expanded"), ("gradient", "gradient")):
+        before, after = s.counts[count]["before"], s.counts[count]["after"]
         saved = 100 * (before - after) / before if before else 0
         print(f"   {part}: {before} arithmetic operations expanded, {after} after CSE ({saved:.0f}% fewer)")
-    print("*/")
+    print(f"   {_coefficient_forms(s)}\n*/")
+
+
+def _coefficient_forms(s) -> str:
+    """Which coefficient form the compiler emitted, why, and both forms' operation counts."""
+    from .compiler import TREE_OP_WEIGHT
+
+    expanded = s.counts["expanded"]["after"]
+    if "tree" not in s.counts:
+        return (f"coefficient form: expanded ({expanded} operations; the tree form applies only where P "
+                "is one irreducible factor, without a power, times a rational constant)")
+    tree = s.counts["tree"]["after"]
+    form = s.coefficient_forms[0]
+    why = (f"asked for with --coefficients {s.coefficients}" if s.coefficients != "auto" else
+           f"auto: {TREE_OP_WEIGHT:g} x tree {'<' if form == 'tree' else '>='} expanded")
+    return f"coefficient form: {form} ({why}); operations: expanded {expanded} after CSE, tree {tree}"
 
 
 def _bench(args) -> None:

@@ -9,6 +9,12 @@ Constants that are not rational (``sqrt(5)``, ``pi``) and reciprocals of paramet
 (``1/(3 - mu^2)``) become extra symbols ("scalars") that the kernel computes once per call, so the
 algebra stays exact over the rationals.
 
+The coefficients come in one of two forms (``compile_surface(..., coefficients=...)``): "expanded",
+the paper's, above; or "tree", the alternative the paper believed slower but never built: C that
+evaluates the equation's own expression tree on polynomials in t for each ray (`_TreeCode`), so that
+products such as Barth's stay factored. "auto" picks the cheaper by a measured cost model
+(`TREE_OP_WEIGHT`; docs/performance.md).
+
 >>> from algcl.parse import parse_source
 >>> surface = compile_surface(parse_source("x^2 + y^2 + z^2 - 1"))
 >>> surface.degree, surface.counts["coefficients"]["after"] <= surface.counts["coefficients"]["before"]
@@ -29,6 +35,7 @@ from sympy.polys.rings import PolyElement, ring
 from sympy.printing.c import C99CodePrinter
 
 from . import cache
+from .errors import AlgclError
 from .parse import ARITHMETIC, CONSTANTS, Binary, Call, Name, Node, Num, SurfaceSource, Unary, constant_value
 
 MAX_DEGREE = 24
@@ -36,7 +43,12 @@ MAX_NUMBER_BITS = 4096  # of an exact constant such as 3^96: far beyond double p
 # Terms of the expanded P (a degree-24 surface in 3 coordinates has at most 2925); ALGCL_MAX_TERMS
 # raises it for big surfaces in many coordinates.
 MAX_TERMS = int(os.environ.get("ALGCL_MAX_TERMS", "20000"))
-VERSION = "4"  # part of the cache key: bump when the generated code changes
+VERSION = "5"  # part of the cache key: bump when the generated code changes
+COEFFICIENT_FORMS = ("auto", "expanded", "tree")
+# The cost model of "auto": the tree form is chosen when TREE_OP_WEIGHT x its operations are fewer
+# than the expanded form's after CSE. An operation of either form costs about the same per ray
+# (benchmarks/coefficients.py, docs/performance.md), so the weight is 1.
+TREE_OP_WEIGHT = 1.0
 
 
 @dataclass
@@ -49,13 +61,18 @@ class CompiledSurface:
     part_degrees: list[int]  # of each irreducible factor of P, drawn separately
     multiplicities: list[int]  # each factor's power in P
     code: str  # defines partK_coefficients() and partK_gradient() for each factor K
-    counts: dict[str, dict[str, int]]  # {"coefficients"|"gradient": {"before", "after"}}
+    # {"coefficients"|"gradient": {"before", "after"}} for the code as emitted, and the coefficients'
+    # counts in each form: "expanded" (before/after CSE), "tree" (before/after sharing equal subtrees;
+    # only where the tree form applies).
+    counts: dict[str, dict[str, int]]
     # P(x) exactly: (exponents of coordinates, parameters, scalars; numerator; denominator)
     terms: list[tuple[list[int], int, int]]
     part_terms: list[list[tuple[list[int], int, int]]]  # each factor's, likewise
     scalars: dict[str, str]  # scalar symbol (c0, c1, ...) -> its C definition
     # Each scalar: a float constant, or the terms of a divisor over (parameters, earlier scalars).
     scalar_values: list[float | list[tuple[list[int], int, int]]]
+    coefficients: str = "auto"  # the form asked for: auto, expanded or tree
+    coefficient_forms: list[str] | None = None  # the form each factor's coefficients take
 
     @property
     def dimension(self) -> int:
@@ -333,24 +350,159 @@ def _ring_expr(p: PolyElement, symbols: list[sympy.Symbol]) -> sympy.Expr:
                        * sympy.Mul(*[s**k for s, k in zip(symbols, m) if k]) for m, c in p.terms()])
 
 
-def _structure_key(source: SurfaceSource) -> str:
-    text = json.dumps([VERSION, source.variables, list(source.params), repr(_key(source.equation))])
+class _TreeCode:
+    """C for the coefficients of P(o + t d) that evaluates the equation's own tree on polynomials in
+    t at run time: the "tree" form. A value is a list of C expressions, the coefficients of t^0,
+    t^1, ...: a coordinate x_i is [o_i, d_i], a subtree without coordinates one exact constant in
+    the parameters and scalars (folded here, with the ring). Sums go coefficient by coefficient;
+    products are polynomial products truncated at the factor's degree (the terms above it cancel in
+    P, and a coefficient never depends on higher ones); powers go by repeated squaring. Products
+    and powers stay factored, as written, instead of expanding into monomials that cancel.
+
+    The operands of each product, power and division get named temporaries (vN_k: coefficient k of
+    the value vN, its subtree printed in a comment above); sums stay inline. Equal subtrees give
+    equal expressions, which are named once (value numbering: the tree form's CSE)."""
+
+    def __init__(self, source: SurfaceSource, degree: int, coordinates: dict[str, list[sympy.Expr]],
+                 constant, reciprocals: dict):
+        self.source, self.degree, self.coordinates = source, degree, coordinates
+        self.constant = constant  # a subtree without coordinates -> its exact value (sympy)
+        self.reciprocals = reciprocals  # the key of x / (parameters, constants) -> the scalar 1/(...)
+        self.lines: list[str] = []
+        self.values = 0  # how many values have been named, for the next one's name
+        self.named_as: dict[sympy.Expr, sympy.Symbol] = {}
+        self.operations = 0  # of the emitted code
+        self.unshared = 0  # the same, were equal subtrees evaluated again
+        self.printer = _CPrinter()
+
+    def coefficients(self, scale: sympy.Rational) -> str:
+        """The C statements that assign a[0..degree] = scale x the equation's coefficients."""
+        root = self.source.equation
+        values = (self.value(root) + [sympy.Integer(0)] * self.degree)[:self.degree + 1]
+        if scale != 1:  # the factor the kernel solves is P / its rational content
+            values = [scale * v for v in self.named(values, root)]
+        count = operation_count(values)
+        self.operations, self.unshared = self.operations + count, self.unshared + count
+        assign = [f"    a[{k}] = {self.printer.doprint(v)};" for k, v in enumerate(values)]
+        return "\n".join(self.lines + assign)
+
+    def value(self, node: Node) -> list[sympy.Expr]:
+        if _kind(node, self.source) != "coordinate":
+            return self.named([self.constant(node)], node)
+        if isinstance(node, Name):
+            return self.coordinates[node.name]
+        if isinstance(node, Unary):
+            v = self.value(node.arg)
+            return [-c for c in v] if node.op == "-" else v
+        assert isinstance(node, Binary)
+        if node.op in "+-":
+            a, b = self.value(node.left), self.value(node.right)
+            a, b = [a + [0] * (len(b) - len(a)), b + [0] * (len(a) - len(b))]
+            return [x + y if node.op == "+" else x - y for x, y in zip(a, b)]
+        left = self.named(self.value(node.left), node.left)
+        if node.op == "^":
+            return self.power(left, int(_rational(node.right, self.source)), node.left)
+        if node.op == "/":
+            if _kind(node.right, self.source) == "rational":
+                d = _rational(node.right, self.source)
+                factor = sympy.Rational(d.denominator, d.numerator)
+            else:
+                factor = self.reciprocals[_key(node)]
+            return [factor * c for c in left]
+        return self.product(left, self.named(self.value(node.right), node.right))
+
+    def product(self, a: list[sympy.Expr], b: list[sympy.Expr]) -> list[sympy.Expr]:
+        terms: list[list[sympy.Expr]] = [[] for _ in range(min(len(a) + len(b) - 1, self.degree + 1))]
+        for i, x in enumerate(a):
+            for j, y in enumerate(b[:len(terms) - i]):
+                terms[i + j].append(x * y)
+        return [sympy.Add(*t) for t in terms]
+
+    def power(self, base: list[sympy.Expr], e: int, node: Node) -> list[sympy.Expr]:
+        """base^e from the squares base^2, base^4, ... (each named, as "(x)^4")."""
+        result, square, have, power = None, base, 0, 1
+        while e:
+            if e & 1:
+                result = square if result is None else self.product(result, square)
+                have += power
+            e >>= 1
+            if e:
+                if have and have != power:
+                    result = self.named(result, node, f"^{have}")
+                square, power = self.named(self.product(square, square), node, f"^{2 * power}"), 2 * power
+        return [sympy.Integer(1)] if result is None else result
+
+    def named(self, values: list[sympy.Expr], node: Node, suffix: str = "") -> list[sympy.Expr]:
+        """*values* with every expression that costs an operation replaced by a temporary."""
+        out, lines, n = [], [], self.values
+        for k, v in enumerate(values):
+            if v.is_Number or v.is_Symbol or (-v).is_Symbol:
+                out.append(v)
+                continue
+            self.unshared += operation_count([v])
+            if v not in self.named_as:
+                self.named_as[v] = sympy.Symbol(f"v{n}_{k}")
+                self.operations += operation_count([v])
+                lines.append(f"    const real v{n}_{k} = {self.printer.doprint(v)};")
+            out.append(self.named_as[v])
+        if lines:
+            self.values += 1
+            text = _text(node) if len(_text(node)) <= 70 else _text(node)[:67] + "..."
+            text = f"({text}){suffix}" if suffix and not isinstance(node, Name) else text + suffix
+            self.lines += [f"    /* v{n} = {text} */"] + lines
+        return out
+
+
+_PRECEDENCE = {"+": 1, "-": 1, "*": 2, "/": 2, "^": 3}
+
+
+def _text(node: Node, outer: int = 0) -> str:
+    """The subtree as an equation's text, for comments (parentheses only where needed)."""
+    if isinstance(node, Num):
+        text, own = str(node.value), 2 if node.value.denominator != 1 else 4
+    elif isinstance(node, Name):
+        text, own = node.name, 4
+    elif isinstance(node, Call):
+        text, own = f"{node.func}({_text(node.args[0])})", 4
+    elif isinstance(node, Unary):
+        text, own = node.op + _text(node.arg, 3), 1
+    else:
+        own = _PRECEDENCE[node.op]
+        right = own + (node.op in "-/")
+        left = own + (node.op == "^")
+        text = f"{_text(node.left, left)} {node.op} {_text(node.right, right)}"
+        text = text.replace(" * ", " ").replace(" ^ ", "^")
+    return f"({text})" if own < outer else text
+
+
+def _structure_key(source: SurfaceSource, coefficients: str) -> str:
+    text = json.dumps([VERSION, coefficients, TREE_OP_WEIGHT, source.variables, list(source.params),
+                       repr(_key(source.equation))])
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def compile_surface(source: SurfaceSource) -> CompiledSurface:
-    """Compile a parsed surface to OpenCL C (cached under a hash of its structure).
+def compile_surface(source: SurfaceSource, coefficients: str = "auto") -> CompiledSurface:
+    """Compile a parsed surface to OpenCL C (cached under a hash of its structure and *coefficients*).
+
+    *coefficients* is the form of the ray coefficients: "expanded" (P(o + t d) expanded exactly and
+    CSE'd, as in the paper), "tree" (the equation's own tree evaluated on polynomials in t per ray;
+    only where P is irreducible and square-free up to a rational constant, other surfaces keep the
+    expanded form) or "auto" (the cheaper by the cost model, `TREE_OP_WEIGHT`).
 
     >>> from algcl.parse import parse_source
     >>> compile_surface(parse_source("x*y*z - 1")).degree
     3
+    >>> compile_surface(parse_source("(x^2 + y^2 - 1)^3 - z"), coefficients="tree").coefficient_forms
+    ['tree']
     """
-    key = _structure_key(source)
+    if coefficients not in COEFFICIENT_FORMS:
+        raise AlgclError(f"unknown coefficient form '{coefficients}' (known: {', '.join(COEFFICIENT_FORMS)})")
+    key = _structure_key(source, coefficients)
     cached = cache.load("surface", key)
     if cached is not None:
         return CompiledSurface(**{**cached, "variables": tuple(cached["variables"]),
                                   "params": tuple(cached["params"])})
-    surface = _compile(source)
+    surface = _compile(source, coefficients)
     cache.store("surface", key, surface.__dict__)
     return surface
 
@@ -374,7 +526,7 @@ def _terms(p: PolyElement) -> list[tuple[list[int], int, int]]:
     return [(list(m), int(c.numerator), int(c.denominator)) for m, c in p.terms()]
 
 
-def _compile(source: SurfaceSource) -> CompiledSurface:
+def _compile(source: SurfaceSource, coefficients: str) -> CompiledSurface:
     n, names = len(source.variables), list(source.params)
     found: dict = {}
     _scalar_nodes(source.equation, source, found)
@@ -412,6 +564,8 @@ def _compile(source: SurfaceSource) -> CompiledSurface:
     scalar_c: dict[str, str] = {}
     scalar_values: list = []
     ssyms = [sympy.Symbol(s) for s in param_syms + scalar_syms]
+    reciprocals = {key: sympy.Symbol(sym) for key, sym, (kind, _) in zip(found, scalar_syms, found.values())
+                   if kind == "reciprocal"}
     for sym, (kind, node) in zip(scalar_syms, found.values()):
         if kind == "value":
             v = constant_value(node, source)
@@ -436,8 +590,11 @@ def _compile(source: SurfaceSource) -> CompiledSurface:
                          + [f"    const real {s} = {c};" for s, c in scalar_c.items()])
     unpack_o = "\n".join(f"    const real o{i} = o[{i}], d{i} = d[{i}];" for i in range(n))
     unpack_x = "\n".join(f"    const real x{i} = x[{i}];" for i in range(n))
-    counts = {"coefficients": {"before": 0, "after": 0}, "gradient": {"before": 0, "after": 0}}
-    code, part_degrees = [], []
+    counts = {part: {"before": 0, "after": 0} for part in ("coefficients", "expanded", "gradient")}
+    # The tree form computes P itself, so it serves a factor only where that factor is all of P but a
+    # rational constant; a factored P keeps the expanded form for every factor.
+    tree_scale = _tree_scale(P, factors, n)
+    code, part_degrees, forms = [], [], []
     for k, (f, multiplicity) in enumerate(factors):
         # Each x^e of a monomial becomes (o + t d)^e: e + 1 terms. Refuse before a blow-up.
         work = sum(math.prod(e + 1 for e in m[:n]) for m in f.monoms())
@@ -452,14 +609,28 @@ def _compile(source: SurfaceSource) -> CompiledSurface:
         coeff_exprs = [_ring_expr(by_power[j], rest_syms) for j in range(deg + 1)]
         grad_exprs = [_ring_expr(f.diff(x), xsyms) for x in xs]
         coeff_code, cb, ca = _c_block(coeff_exprs, [f"a[{j}]" for j in range(deg + 1)])
+        eb, ea = cb, ca
         grad_code, gb, ga = _c_block(grad_exprs, [f"g[{i}]" for i in range(n)])
-        for part, before, after in (("coefficients", cb, ca), ("gradient", gb, ga)):
+        form, how = "expanded", "P(o + t d) expanded exactly, after CSE"
+        if tree_scale is not None:
+            tree = _TreeCode(source, deg, {x: [sympy.Symbol(o), sympy.Symbol(d)] for x, o, d in
+                                           zip(source.variables, o_syms, d_syms)},
+                             lambda node: _ring_expr(sp.value(node), ssyms), reciprocals)
+            tree_code = tree.coefficients(tree_scale)
+            counts["tree"] = {"before": tree.unshared, "after": tree.operations}
+            if coefficients == "tree" or (coefficients == "auto" and TREE_OP_WEIGHT * tree.operations < ca):
+                form, how = "tree", ("P's own expression tree on polynomials in t (vN_k: coefficient k "
+                                     "of the subexpression vN)")
+                coeff_code, cb, ca = tree_code, tree.unshared, tree.operations
+        forms.append(form)
+        for part, before, after in (("coefficients", cb, ca), ("expanded", eb, ea), ("gradient", gb, ga)):
             counts[part]["before"] += before
             counts[part]["after"] += after
         part_degrees.append(deg)
         power = f" (it appears to the power {multiplicity} in P)" if multiplicity > 1 else ""
         code.append(f"""\
-/* Factor {k} of P, degree {deg}{power}: the coefficients a[j] of f(o + t d) = sum a[j] t^j ... */
+/* Factor {k} of P, degree {deg}{power}: the coefficients a[j] of f(o + t d) = sum a[j] t^j,
+ * from {how} ... */
 void part{k}_coefficients(const real *o, const real *d, __global const real *prm, real *a)
 {{
 {prologue}
@@ -478,7 +649,20 @@ void part{k}_gradient(const real *x, __global const real *prm, real *g)
     return CompiledSurface(
         variables=source.variables, params=tuple(names), degree=degree, part_degrees=part_degrees,
         multiplicities=[e for _, e in factors], code="\n".join(code), counts=counts, terms=_terms(P),
-        part_terms=[_terms(f) for f, _ in factors], scalars=scalar_c, scalar_values=scalar_values)
+        part_terms=[_terms(f) for f, _ in factors], scalars=scalar_c, scalar_values=scalar_values,
+        coefficients=coefficients, coefficient_forms=forms)
+
+
+def _tree_scale(P: PolyElement, factors: list, n: int) -> sympy.Rational | None:
+    """r such that r P is the only factor the kernel solves, if P is one irreducible square-free
+    factor times a rational constant; else None (the tree form does not apply)."""
+    if len(factors) != 1 or factors[0][1] != 1:
+        return None
+    content, remainder = divmod(P, factors[0][0])
+    if remainder or any(any(m) for m in content.monoms()):  # a constant in the parameters or scalars
+        return None
+    c = content.LC
+    return sympy.Rational(c.denominator, c.numerator)
 
 
 def _coordinate_degree(p: PolyElement, n: int) -> int:

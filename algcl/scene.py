@@ -79,8 +79,9 @@ def shipped_surfaces() -> list[Path]:
     return sorted(Path(str(f)) for f in folder.iterdir() if f.name.endswith(".eq"))
 
 
-def load(path: str | Path) -> Scene:
-    """The scene in an ``.eq`` file (a path, or the name of a shipped surface such as ``kummer``).
+def load(path: str | Path, coefficients: str = "auto") -> Scene:
+    """The scene in an ``.eq`` file (a path, or the name of a shipped surface such as ``kummer``);
+    *coefficients* is the compiler's coefficient form (`compile_surface`).
 
     >>> load("sphere").surface.degree
     2
@@ -90,7 +91,7 @@ def load(path: str | Path) -> Scene:
         text = p.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise AlgclError(f"{path}: cannot read it ({exc})") from None
-    return Scene(parse_source(text, str(path)))
+    return Scene(parse_source(text, str(path)), coefficients)
 
 
 def parse(text: str, filename: str = "<text>") -> Scene:
@@ -106,9 +107,9 @@ class Scene:
     """A surface, its parameters and its view. Rendering never recompiles for new parameters,
     camera or lights: those are kernel arguments."""
 
-    def __init__(self, source: SurfaceSource):
+    def __init__(self, source: SurfaceSource, coefficients: str = "auto"):
         self.source = source
-        self.surface: CompiledSurface = compile_surface(source)
+        self.surface: CompiledSurface = compile_surface(source, coefficients)
 
     @property
     def params(self) -> dict[str, float]:
