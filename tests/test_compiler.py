@@ -1,5 +1,7 @@
 """The surface compiler: its coefficients and gradients against exact arithmetic, and its errors."""
 
+import subprocess
+import sys
 import time
 from fractions import Fraction
 
@@ -9,13 +11,16 @@ import pytest
 import algcl
 from algcl import kernel
 from algcl.compiler import compile_surface
-from algcl.errors import EqError
+from algcl.errors import AlgclError, EqError
 from algcl.parse import parse_source
+from algcl.scene import Scene
 
 KUMMER_FAMILY = """param mu = 1.3 in [0.5, 2.5]
 (x^2 + y^2 + z^2 - mu^2)^2 - (3 mu^2 - 1)/(3 - mu^2) * (1 - z - sqrt(2) x) (1 - z + sqrt(2) x)
     * (1 + z + sqrt(2) y) (1 + z - sqrt(2) y)"""
 FOUR_D = "vars x y z w\nparam c = 1/3\nx^4 + y^4 + z^4 + w^4 - c*(x^2 + y^2 + z^2 + w^2) + x*y*z*w - 1/2"
+BARTH = """4 (((1 + sqrt(5))/2)^2 x^2 - y^2) (((1 + sqrt(5))/2)^2 y^2 - z^2) (((1 + sqrt(5))/2)^2 z^2 - x^2)
+  - (1 + 2 (1 + sqrt(5))/2) (x^2 + y^2 + z^2 - 1)^2"""
 
 
 def exact_value(poly: dict, point) -> Fraction:
@@ -41,13 +46,16 @@ def exact_gradient(poly: dict, point) -> list[Fraction]:
     return grad
 
 
-@pytest.mark.parametrize("text, params", [
-    ("x^2*y^2 + y^2*z^2 + z^2*x^2 + x*y*z", {}),  # Steiner
-    (KUMMER_FAMILY, {"mu": 1.7}),
-    (FOUR_D, {"c": 0.25}),
+@pytest.mark.parametrize("text, params, form", [
+    ("x^2*y^2 + y^2*z^2 + z^2*x^2 + x*y*z", {}, "expanded"),  # Steiner
+    (KUMMER_FAMILY, {"mu": 1.7}, "tree"),  # parameters, a reciprocal, irrational constants
+    (FOUR_D, {"c": 0.25}, "tree"),
+    (BARTH, {}, "tree"),  # P is 1/16 of the factor drawn: the tree's values are scaled
+    ("(x^2 + y)(x^2 - y) - x^4 + z", {}, "tree"),  # degree 2: products truncated, x^4 cancels
 ])
-def test_coefficients_and_gradient_match_exact_arithmetic(text, params):
-    scene = algcl.parse(text)
+def test_coefficients_and_gradient_match_exact_arithmetic(text, params, form):
+    scene = Scene(parse_source(text), coefficients=form)
+    assert scene.surface.coefficient_forms == [form]
     n, degree = scene.surface.dimension, scene.surface.degree
     values = {**scene.params, **params}
     poly = scene.surface.exact_polynomial(list(values.values()), part=0)
@@ -70,7 +78,7 @@ def test_coefficients_and_gradient_match_exact_arithmetic(text, params):
 
 def test_cse_removes_operations_for_steiner():
     counts = algcl.parse("x^2*y^2 + y^2*z^2 + z^2*x^2 + x*y*z").surface.counts
-    assert counts["coefficients"]["after"] < 0.7 * counts["coefficients"]["before"]
+    assert counts["expanded"]["after"] < 0.7 * counts["expanded"]["before"]
     assert counts["gradient"]["after"] <= counts["gradient"]["before"]
 
 
@@ -149,3 +157,40 @@ def test_expansion_is_bounded_before_the_work():
     with pytest.raises(EqError, match="above algcl's limit of 20000"):
         compile_surface(parse_source("vars a b c d k f g h\n(a + b + c + d + k + f + g + h + 1)^24"))
     assert time.perf_counter() - start < 30
+
+
+def test_coefficient_form_is_chosen_by_cost_and_recorded(tmp_path, monkeypatch):
+    monkeypatch.setenv("ALGCL_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("ALGCL_NO_CACHE", raising=False)
+    barth = compile_surface(parse_source(BARTH))  # auto: factored products are far cheaper
+    assert barth.coefficient_forms == ["tree"] and barth.coefficients == "auto"
+    assert barth.counts["tree"]["after"] < barth.counts["expanded"]["after"] / 10
+    assert barth.counts["coefficients"] == barth.counts["tree"]
+    assert "v1 = x^2" in barth.code and "a[6] =" in barth.code  # a comment names each value
+    t16 = "32768 {v}^16 - 131072 {v}^14 + 212992 {v}^12 - 180224 {v}^10 + 84480 {v}^8 - 21504 {v}^6"
+    chmutov = compile_surface(parse_source(" + ".join(t16.format(v=v) for v in "xyz") + " - 1"))
+    assert chmutov.coefficient_forms == ["expanded"]  # monomials: the CSE'd expansion is cheaper
+    assert chmutov.counts["coefficients"] == chmutov.counts["expanded"]
+    forced = compile_surface(parse_source(BARTH), coefficients="expanded")
+    assert forced.coefficient_forms == ["expanded"] and forced.code != barth.code
+    assert len(list(tmp_path.glob("surface-*.json"))) == 3  # the form is part of the cache key
+    with pytest.raises(AlgclError, match="unknown coefficient form 'horner'"):
+        compile_surface(parse_source(BARTH), coefficients="horner")
+
+
+@pytest.mark.parametrize("text", [
+    "(x^2 + y^2 + z^2 - 1) * (z - 1/2)",  # two factors
+    "(x^2 + y^2 + z^2 - 1)^2",  # a square
+    "param mu = 2\nmu * (x^2 + y^2 + z^2 - 1)",  # a constant that depends on a parameter
+])
+def test_tree_form_needs_p_to_be_its_only_factor(text):
+    surface = compile_surface(parse_source(text), coefficients="tree")
+    assert set(surface.coefficient_forms) == {"expanded"} and "tree" not in surface.counts
+
+
+def test_compile_command_shows_the_form_and_both_counts(tmp_path):
+    command = [sys.executable, "-m", "algcl.cli", "compile", "barth-sextic", "--coefficients", "tree"]
+    r = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "P's own expression tree" in r.stdout and "v11 = (x^2 + y^2 + z^2 - 1)^2" in r.stdout
+    assert "coefficient form: tree (asked for with --coefficients tree); operations: expanded" in r.stdout
