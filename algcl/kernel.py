@@ -1,8 +1,12 @@
 """Stage 3 (solve): assemble the OpenCL program for a surface and a root finder, and build it.
 
-The program is plain text: a few ``#define`` lines, then ``kernels/common.cl``, the compiled
-surface, one solver file, ``trace.cl`` (the first hit along a ray, and the ``intersect`` kernel) and
-the render pieces (``render.cl`` and the effects it uses, see `algcl.render.Effects`). A program
+The program is plain text: a few ``#define`` lines, then ``kernels/common.cl``, ``lanes.cl``, the
+compiled surface, one solver file, ``trace.cl`` (the first hit along a ray, and the ``intersect``
+kernel) and the render pieces (``render.cl`` and the effects it uses, see `algcl.render.Effects`).
+A program traces LANES rays per work-item as OpenCL vectors (`lanes_for`; ``kernels/lanes.cl``):
+the surface, the lane-generic solvers, ``trace.cl`` and the primary-ray render pieces are written
+once on the lane types and are today's scalar code at LANES 1; a solver that is not lane-generic
+runs lane by lane inside a packet. A program
 holds only the effects its scene asks for: their ``#if SWITCH`` blocks are resolved here
 (`with_switches`) and their files included only when used. Built programs are kept per context in
 memory; PoCL caches the binaries on disk.
@@ -23,7 +27,7 @@ from importlib import resources
 
 from .compiler import MAX_DEGREE, CompiledSurface
 from .errors import AlgclError
-from .render import Effects
+from .render import TILES, Effects
 
 PRECISIONS = ("float", "double")
 DEFAULT_TOLERANCE = {"float": 1e-6, "double": 1e-12}
@@ -36,22 +40,36 @@ def kernel_text(name: str) -> str:
     return resources.files("algcl.kernels").joinpath(f"{name}.cl").read_text()
 
 
-def _solvers() -> dict[str, int]:
+def _solvers() -> tuple[dict[str, int], frozenset[str]]:
     """Each solver is one file ``kernels/solve_<name>.cl`` defining
     ``real first_root(const real *a, real tol)``: the smallest root in (0, 1] of sum a[k] s^k, or
-    NO_ROOT. Its first line says the highest degree it handles: ``// algcl solver: max degree 24``."""
-    found = {}
+    NO_ROOT. Its first line says the highest degree it handles, ``// algcl solver: max degree 24``,
+    and ends in ``; lanes`` if the file is lane-generic (``realW first_root(const realW *a, real
+    tol)``, kernels/lanes.cl)."""
+    found, lane_generic = {}, set()
     for f in resources.files("algcl.kernels").iterdir():
         if f.name.startswith("solve_") and f.name.endswith(".cl"):
             first = f.read_text().split("\n", 1)[0]
-            m = re.fullmatch(r"// algcl solver: max degree (\d+)\s*", first)
+            m = re.fullmatch(r"// algcl solver: max degree (\d+)(; lanes)?\s*", first)
             if m is None:
                 raise AssertionError(f"{f.name} does not start with '// algcl solver: max degree N'")
-            found[f.name[len("solve_"):-len(".cl")]] = min(int(m.group(1)), MAX_DEGREE)
-    return dict(sorted(found.items()))
+            name = f.name[len("solve_"):-len(".cl")]
+            found[name] = min(int(m.group(1)), MAX_DEGREE)
+            if m.group(2):
+                lane_generic.add(name)
+    return dict(sorted(found.items())), frozenset(lane_generic)
 
 
-SOLVERS = _solvers()  # name -> the highest degree it handles
+SOLVERS, LANE_SOLVERS = _solvers()  # name -> the highest degree it handles; the lane-generic ones
+
+
+def lanes_for(context, precision: str) -> int:
+    """Rays per work-item for this device and precision: its preferred vector width (PoCL on AVX2:
+    8 floats, 4 doubles; GPUs prefer 1, their work-items already are SIMD lanes)."""
+    device = context.devices[0]
+    width = (device.preferred_vector_width_double if precision == "double"
+             else device.preferred_vector_width_float)
+    return max((w for w in TILES if w <= width), default=1)
 
 
 def solver_for(solver: str | None, degree: int) -> str:
@@ -80,37 +98,64 @@ def solver_at_degree(solver: str, degree: int) -> str:
     text = kernel_text(f"solve_{solver}")
     for name in sorted(set(_DEFINITION.findall(text)), key=len, reverse=True):
         text = re.sub(rf"\b{name}\b", f"{name}_d{degree}", text)
-    return f"#define DEG {degree}\n{text}\n#undef DEG\n"
+    # A lane-generic solver brings its macro layer, so that common.cl and the solver build alone;
+    # lanes.cl's include guard keeps one copy in a program.
+    lanes = kernel_text("lanes") + "\n" if solver in LANE_SOLVERS else ""
+    return f"{lanes}#define DEG {degree}\n{text}\n#undef DEG\n"
 
 
-def _dispatch(degrees: list[int]) -> str:
+def on_lanes(code: str) -> str:
+    """The compiled surface's C on the lane types: its coefficients and gradient are straight-line
+    arithmetic, so each value becomes a vector of LANES values; the parameters stay one per scene."""
+    code = re.sub(r"\breal\b", "realW", code)
+    return re.sub(r"__global const realW \*prm\b", "__global const real *prm", code)
+
+
+def _solve(solver: str, degree: int, lanes: int) -> str:
+    """C for s, the first root of a[0..degree]: a lane-generic solver on the whole packet, another
+    one lane at a time (so every solver works in a packet program while conversion goes on)."""
+    if lanes == 1 or solver in LANE_SOLVERS:
+        return f"realW s = first_root_d{degree}(a, tol);"
+    return (f"realW s;\n      for (int i = 0; i < LANES; ++i) {{\n"
+            f"          real lane[{degree + 1}];\n"
+            f"          for (int k = 0; k <= {degree}; ++k) lane[k] = LANE(a[k], i);\n"
+            f"          LANE(s, i) = first_root_d{degree}(lane, tol);\n      }}")
+
+
+def _dispatch(degrees: list[int], solver: str, lanes: int) -> str:
     """C that runs every factor's solver and reports the nearest root, and picks a factor's
     gradient or coefficients by number."""
     roots = "\n".join(
-        f"    {{ real a[{d + 1}]; part{k}_coefficients(o, d, prm, a);\n"
-        f"      real s = first_root_d{d}(a, tol); if (s < best) {{ best = s; *part = {k}; }} }}"
+        f"    {{ realW a[{d + 1}]; part{k}_coefficients(o, d, prm, a);\n"
+        f"      {_solve(solver, d, lanes)}\n"
+        f"      const maskW nearer = s < best;\n"
+        f"      best = SELECT(best, s, nearer); *part = SELECT(*part, (intW){k}, nearer); }}"
         for k, d in enumerate(degrees))
-    gradients = "\n".join(f"    case {k}: part{k}_gradient(x, prm, g); break;" for k in range(len(degrees)))
+    if len(degrees) == 1:
+        gradients = "    part0_gradient(x, prm, g);"
+    else:  # in a packet, each factor that some lane hit
+        gradients = "    realW gk[N];\n" + "\n".join(
+            f"    if (ANY(part == {k})) {{\n        part{k}_gradient(x, prm, gk);\n"
+            f"        for (int i = 0; i < N; ++i) g[i] = SELECT(g[i], gk[i], part == {k});\n    }}"
+            for k in range(len(degrees)))
     coefficients = "\n".join(f"    case {k}: part{k}_coefficients(o, d, prm, a); return {deg};"
                               for k, deg in enumerate(degrees))
     return f"""\
 /* The smallest s in (0, 1] where a factor of P(o + s d) vanishes, or NO_ROOT; *part says which. */
-real surface_first_root(const real *o, const real *d, __global const real *prm, real tol, int *part)
+realW surface_first_root(const realW *o, const realW *d, __global const real *prm, real tol, intW *part)
 {{
-    real best = NO_ROOT;
+    realW best = NO_ROOT;
 {roots}
     return best;
 }}
 
-void surface_gradient(int part, const real *x, __global const real *prm, real *g)
+void surface_gradient(intW part, const realW *x, __global const real *prm, realW *g)
 {{
-    switch (part) {{
 {gradients}
-    }}
 }}
 
 /* Factor *part*'s coefficients in a[0..MAXDEG]; returns its degree. */
-int surface_coefficients(int part, const real *o, const real *d, __global const real *prm, real *a)
+int surface_coefficients(int part, const realW *o, const realW *d, __global const real *prm, realW *a)
 {{
     for (int k = 0; k <= MAXDEG; ++k) a[k] = 0;
     switch (part) {{
@@ -179,25 +224,31 @@ def with_switches(text: str, switches: dict[str, bool]) -> str:
 
 
 def program_source(surface: CompiledSurface, solver: str, precision: str,
-                   effects: Effects | None = None) -> str:
+                   effects: Effects | None = None, lanes: int = 1) -> str:
     """The whole OpenCL C program for *surface* with one solver, at one precision, holding the
-    render *effects* (default: a plain render, `Effects()`)."""
+    render *effects* (default: a plain render, `Effects()`), tracing *lanes* rays per work-item
+    (more than 1 only for effects that run in packets: `Effects.packets`)."""
     if precision not in PRECISIONS:
         raise AlgclError(f"unknown precision '{precision}' (known: {', '.join(PRECISIONS)})")
     effects = effects or Effects()
+    if lanes not in TILES or (lanes > 1 and not effects.packets):
+        raise AlgclError(f"cannot trace {lanes} rays per work-item with effects: {effects.describe()}")
     solver = solver_for(solver, surface.max_part_degree)
-    header = f"/* algcl: {solver} solver, {precision} precision; effects: {effects.describe()} */\n"
+    packets = f"; {lanes} rays per work-item" if lanes > 1 else ""
+    header = f"/* algcl: {solver} solver, {precision} precision{packets}; effects: {effects.describe()} */\n"
     if precision == "double":
         header += "#define REAL_DOUBLE\n"
+    tile_x, tile_y = TILES[lanes]
     header += (f"#define N {surface.dimension}\n#define MAXDEG {surface.max_part_degree}\n"
-               f"#define NPARTS {len(surface.part_degrees)}\n")
+               f"#define NPARTS {len(surface.part_degrees)}\n"
+               f"#define LANES {lanes}\n#define TILE_X {tile_x}\n#define TILE_Y {tile_y}\n")
     header += "".join(f"#define {name} {value}\n" for name, value in effects.defines().items())
     degrees = set(surface.part_degrees)
     if effects.secondary_rays:  # a ray from the surface solves its own factor at one degree less
         degrees |= {d - 1 for d in degrees if d > 1}
-    parts = [header, kernel_text("common"), surface.code]
+    parts = [header, *(kernel_text(name) for name in ("common", "lanes", "maths")), on_lanes(surface.code)]
     parts += [solver_at_degree(solver, d) for d in sorted(degrees)]
-    parts.append(_dispatch(surface.part_degrees))
+    parts.append(_dispatch(surface.part_degrees, solver, lanes))
     if effects.secondary_rays:
         parts.append(_next_root_dispatch(surface.part_degrees))
     parts.append(kernel_text("trace"))

@@ -24,6 +24,9 @@ MODES = ("shaded", "depth", "normals", "mask")
 CLIP_SHAPES = ("sphere", "box", "none")
 # The render pieces (kernels/*.cl), in program order; which of them a program holds: Effects.pieces.
 PIECES = ("secondary", "scene", "clip", "shade", "layers", "mirror", "render")
+# Rays per work-item -> the tile of pixels (columns, rows) they cover: neighbouring rays of a packet
+# meet similar intervals and roots, so lanes stay in step (kernels/lanes.cl).
+TILES = {1: (1, 1), 2: (2, 1), 4: (2, 2), 8: (4, 2), 16: (4, 4)}
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,12 @@ class Effects:
         if self.mode == "shaded":
             return self
         return Effects(dir_lights=0, clip=self.clip, cut_planes=self.cut_planes, aa=self.aa, mode=self.mode)
+
+    @property
+    def packets(self) -> bool:
+        """Whether this render's program may trace rays in packets (kernels/lanes.cl). Rays that
+        start on the surface, samples and curves are scalar code (one ray per work-item) so far."""
+        return not (self.secondary_rays or self.aa > 1 or self.curves or self.clip == "none")
 
     @property
     def secondary_rays(self) -> bool:
@@ -148,8 +157,9 @@ def _buffer(context, array: np.ndarray):
 
 def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_radius: float,
                   shading: Shading, params: np.ndarray, width: int, height: int, tolerance: float,
-                  progress: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """RGBA (H, W, 4), depth (H, W) and normals (H, W, 3), all float32."""
+                  progress: bool = False, lanes: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RGBA (H, W, 4), depth (H, W) and normals (H, W, 3), all float32; the *program* traces
+    *lanes* rays per work-item, a tile of `TILES` [lanes] pixels."""
     import pyopencl as cl
 
     queue = cl.CommandQueue(context)
@@ -171,7 +181,9 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     depth = np.empty((height, width), np.float32)
     normal = np.empty((height, width, 3), np.float32)
     # The device holds one band of rows at a time, so image size is bounded by host memory only.
-    rows = max(1, PIXELS_PER_LAUNCH // width)
+    # Bands are whole rows of tiles: only the image's edges cut a tile.
+    tile_x, tile_y = TILES[lanes]
+    rows = max(1, PIXELS_PER_LAUNCH // width // tile_y) * tile_y
     out = [cl.Buffer(context, cl.mem_flags.WRITE_ONLY, a[:rows].nbytes) for a in (rgba, depth, normal)]
     knl = kernel(program, "render")
     # Keep the input buffers referenced until the kernel is done: set_args does not.
@@ -189,7 +201,8 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
         for row0 in bands:
             knl.set_arg(2, np.int32(row0))
             band = slice(row0, min(row0 + rows, height))
-            cl.enqueue_nd_range_kernel(queue, knl, (width, band.stop - band.start), None)
+            tiles = (-(-width // tile_x), -(-(band.stop - band.start) // tile_y))
+            cl.enqueue_nd_range_kernel(queue, knl, tiles, None)
             for host, dev in zip((rgba, depth, normal), out):
                 cl.enqueue_copy(queue, host[band], dev)
             queue.finish()
@@ -210,18 +223,25 @@ def _check_memory(width: int, height: int) -> None:
                          f"{free / 2**30:.1f} GiB of memory is free: render a smaller size")
 
 
-def run_per_item(context, program, name: str, dtype, inputs: list, scalars: list, out_shape) -> np.ndarray:
-    """Run a one-work-item-per-row kernel: its arguments are the *inputs* arrays (as buffers), then
-    the *scalars*, then the output; returns the output as float64."""
+def run_per_item(context, program, name: str, dtype, inputs: list, scalars: list, out_shape,
+                 lanes: int = 1, rows: int = 0) -> np.ndarray:
+    """Run a kernel over rows of data, *lanes* rows per work-item: its arguments are the *inputs*
+    arrays (as buffers; the first *rows* of them are per-row data), then the *scalars*, then the
+    output; returns the output as float64."""
     import pyopencl as cl
 
-    out = np.empty(out_shape, dtype)
-    if out.size == 0:
-        return out.astype(np.float64)
+    count = out_shape[0]
+    if count == 0 or np.prod(out_shape) == 0:
+        return np.empty(out_shape, np.float64)
+    # A packet's lanes past the last row repeat it: real rays, so no lane meets NaNs or loops long.
+    padded = -(-count // lanes) * lanes
+    inputs = [np.concatenate([a, np.repeat(a[-1:], padded - count, axis=0)]) if i < rows else a
+              for i, a in enumerate(np.asarray(a) for a in inputs)]
+    out = np.empty((padded, *out_shape[1:]), dtype)
     queue = cl.CommandQueue(context)
     buffers = [_buffer(context, np.ascontiguousarray(a, dtype)) for a in inputs]
     out_buf = cl.Buffer(context, cl.mem_flags.WRITE_ONLY, out.nbytes)
-    kernel(program, name)(queue, (out_shape[0],), None, *buffers, *scalars, out_buf)
+    kernel(program, name)(queue, (padded // lanes,), None, *buffers, *scalars, out_buf)
     cl.enqueue_copy(queue, out, out_buf)
     queue.finish()
-    return out.astype(np.float64)
+    return out[:count].astype(np.float64)

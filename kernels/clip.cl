@@ -1,50 +1,53 @@
 /* The clip region: the part of space where the surface is drawn. A sphere, a box, or none (then
  * wherever roots can be), less the half-spaces the cut planes remove. Each is convex, so the part
  * of a ray inside is one interval (t0, t1], and every ray of a render (primary, shadow, reflected,
- * seen-through) is narrowed to it.
+ * seen-through) is narrowed to it. Lane-generic (kernels/lanes.cl) but for CLIP_NONE, which only
+ * LANES 1 programs hold; a lane outside gets t0 = t1 from the sphere.
  */
 
 #if CLIP_SPHERE
 /* The parameter interval (t0, t1) where the ray is inside the clip sphere; false if it misses. */
-bool clip_to_sphere(const real *o, const real *d, __global const real *centre, real radius, real *t0,
-                    real *t1)
+maskW clip_to_sphere(const realW *o, const realW *d, __global const real *centre, real radius, realW *t0,
+                     realW *t1)
 {
-    real a = 0, b = 0, c = -radius * radius;
+    realW a = 0, b = 0, c = -radius * radius;
     for (int i = 0; i < N; ++i) {
-        real oc = o[i] - centre[i];
+        realW oc = o[i] - centre[i];
         a += d[i] * d[i];
         b += d[i] * oc;
         c += oc * oc;
     }
-    real disc = b * b - a * c;
-    if (!(disc > 0) || a == 0) return false;
-    real h = -(b + copysign(sqrt(disc), b)); /* stable: no cancellation */
-    real r0 = h / a, r1 = c / h;
+    realW disc = b * b - a * c;
+    maskW inside = disc > 0 && a != 0;
+    if (!ANY(inside)) return inside;
+    realW h = -(b + copysign(sqrt(disc), b)); /* stable: no cancellation */
+    realW r0 = h / a, r1 = c / h;
     *t0 = fmax(fmin(r0, r1), (real)0);
     *t1 = fmax(r0, r1);
-    return *t1 > *t0;
+    inside = inside && *t1 > *t0;
+    *t1 = SELECT(*t0, *t1, inside);
+    return inside;
 }
 #endif
 
 #if CLIP_BOX
 /* The interval where the ray is inside the box centre +- half_width (slabs, one per coordinate). */
-bool clip_to_box(const real *o, const real *d, __global const real *centre,
-                 __global const real *half_width, real *t0, real *t1)
+maskW clip_to_box(const realW *o, const realW *d, __global const real *centre,
+                  __global const real *half_width, realW *t0, realW *t1)
 {
-    real lo = 0, hi = INFINITY;
+    realW lo = 0, hi = INFINITY;
+    maskW inside = MASK_TRUE;
     for (int i = 0; i < N; ++i) {
-        real below = centre[i] - half_width[i] - o[i], above = centre[i] + half_width[i] - o[i];
-        if (d[i] == 0) {
-            if (below > 0 || above < 0) return false; /* parallel to this slab and outside it */
-            continue;
-        }
-        real a = below / d[i], b = above / d[i];
-        lo = fmax(lo, fmin(a, b));
-        hi = fmin(hi, fmax(a, b));
+        realW below = centre[i] - half_width[i] - o[i], above = centre[i] + half_width[i] - o[i];
+        const maskW parallel = d[i] == 0; /* to this slab: inside it or not at all */
+        inside = inside && !(parallel && (below > 0 || above < 0));
+        realW a = below / d[i], b = above / d[i];
+        lo = SELECT(fmax(lo, fmin(a, b)), lo, parallel);
+        hi = SELECT(fmin(hi, fmax(a, b)), hi, parallel);
     }
     *t0 = lo;
     *t1 = hi;
-    return hi > lo;
+    return inside && hi > lo;
 }
 #endif
 
@@ -71,37 +74,37 @@ bool clip_to_bound(const Scene *s, const real *o, const real *d, real *t0, real 
 #if CUT_PLANES
 /* Narrow (t0, t1] to where the ray keeps n.x <= c: a cut plane removes the half-space its normal
  * n points into. */
-bool cut_by_plane(const real *o, const real *d, __global const real *plane, real *t0, real *t1)
+maskW cut_by_plane(const realW *o, const realW *d, __global const real *plane, realW *t0, realW *t1)
 {
-    real no = 0, nd = 0;
+    realW no = 0, nd = 0;
     for (int i = 0; i < N; ++i) {
         no += plane[i] * o[i];
         nd += plane[i] * d[i];
     }
-    real f = no - plane[N]; /* n.x - c at the ray's start */
-    if (nd == 0) return f <= 0;
-    real t = -f / nd;
-    if (nd > 0) *t1 = fmin(*t1, t);
-    else *t0 = fmax(*t0, t);
-    return *t1 > *t0;
+    realW f = no - plane[N]; /* n.x - c at the ray's start */
+    realW t = -f / nd;
+    *t1 = SELECT(*t1, fmin(*t1, t), nd > 0);
+    *t0 = SELECT(*t0, fmax(*t0, t), nd < 0);
+    return SELECT(*t1 > *t0, f <= 0, nd == 0);
 }
 #endif
 
 /* The interval (t0, t1], t0 >= 0, of the ray o + t d inside the clip region; false if empty. */
-bool clip_ray(const Scene *s, const real *o, const real *d, real *t0, real *t1)
+maskW clip_ray(const Scene *s, const realW *o, const realW *d, realW *t0, realW *t1)
 {
+    maskW inside = MASK_TRUE;
 #if CLIP_SPHERE
-    if (!clip_to_sphere(o, d, s->camera + CAM_CENTRE, s->camera[CAM_RADIUS], t0, t1)) return false;
+    inside = clip_to_sphere(o, d, s->camera + CAM_CENTRE, s->camera[CAM_RADIUS], t0, t1);
 #endif
 #if CLIP_BOX
-    if (!clip_to_box(o, d, s->camera + CAM_CENTRE, s->camera + CAM_BOX, t0, t1)) return false;
+    inside = clip_to_box(o, d, s->camera + CAM_CENTRE, s->camera + CAM_BOX, t0, t1);
 #endif
 #if CLIP_NONE
-    if (!clip_to_bound(s, o, d, t0, t1)) return false;
+    inside = clip_to_bound(s, o, d, t0, t1);
 #endif
 #if CUT_PLANES
-    for (int k = 0; k < CUT_PLANES; ++k)
-        if (!cut_by_plane(o, d, s->planes + k * PLANE_SIZE, t0, t1)) return false;
+    for (int k = 0; k < CUT_PLANES && ANY(inside); ++k)
+        inside = inside && cut_by_plane(o, d, s->planes + k * PLANE_SIZE, t0, t1);
 #endif
-    return true;
+    return inside;
 }

@@ -1,28 +1,38 @@
 /* Primary rays through the image plane R + uU + vV (Hanrahan, eq. 6), clipped to the clip region
- * and shaded. One work-item per pixel; the host launches a band of rows at a time. Normals are
- * written in the coordinates of the flat's basis B (shade.cl).
+ * and shaded. One work-item per tile of TILE_X x TILE_Y pixels, a ray packet of LANES rays
+ * (kernels/lanes.cl; a tile of one pixel in a scalar program); the host launches a band of rows at
+ * a time. Normals are written in the coordinates of the flat's basis B (shade.cl). Effects with
+ * rays that start on the surface, samples and curves exist in LANES 1 programs only
+ * (algcl/render.py: Effects.packets), so their blocks below see scalars.
  *
  * The program holds only what its scene asks for: the `#if SWITCH` blocks here and in the other
  * render pieces are resolved by algcl/kernel.py before the build, and the effect files (layers.cl,
  * mirror.cl, secondary.cl) are included only when used.
  */
 
+/* to[k] = from[k] in the lanes of m, k < 3. */
+void select3(realW *to, const realW *from, maskW m)
+{
+    for (int k = 0; k < 3; ++k) to[k] = SELECT(to[k], from[k], m);
+}
+
 /* One ray from the eye through the image point (u, v): its colour (rgb), the distance to its first
  * hit (INFINITY on a miss) and the unit normal there, in the flat, facing the viewer. */
-void primary_ray(const Scene *s, real u, real v, real *rgb, real *dist, real *nrm)
+void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, realW *nrm)
 {
     const bool perspective = s->camera[CAM_PERSPECTIVE] != 0;
-    real o[N], d[N];
+    realW o[N], d[N];
     for (int i = 0; i < N; ++i) {
-        real q = s->camera[CAM_R + i] + u * s->camera[CAM_U + i] + v * s->camera[CAM_V + i];
-        o[i] = perspective ? s->camera[CAM_E + i] : q;
-        d[i] = perspective ? q - s->camera[CAM_E + i] : s->camera[CAM_D + i];
+        realW q = s->camera[CAM_R + i] + u * s->camera[CAM_U + i] + v * s->camera[CAM_V + i];
+        o[i] = perspective ? (realW)s->camera[CAM_E + i] : q;
+        d[i] = perspective ? q - s->camera[CAM_E + i] : (realW)s->camera[CAM_D + i];
     }
-    real t0, t1, t = INFINITY;
-    int part = 0;
-    const bool inside = clip_ray(s, o, d, &t0, &t1);
-    if (inside) t = first_hit(o, d, t0, t1, s->prm, s->tol, &part);
-    *dist = t * sqrt(dot_n(d, d));
+    realW t0, t1, t = INFINITY;
+    intW part = 0;
+    const maskW inside = clip_ray(s, o, d, &t0, &t1);
+    /* A packet whose rays all miss the clip region solves nothing. */
+    if (ANY(inside)) t = SELECT(t, first_hit(o, d, t0, SELECT(t0, t1, inside), s->prm, s->tol, &part), inside);
+    *dist = t * sqrt(dot_lanes(d, d));
     for (int k = 0; k < 3; ++k) nrm[k] = 0;
 #if MODE_SHADED
     for (int c = 0; c < 3; ++c) rgb[c] = s->material[M_BACKGROUND + c];
@@ -30,12 +40,16 @@ void primary_ray(const Scene *s, real u, real v, real *rgb, real *dist, real *nr
 #if !MODE_SHADED
     for (int c = 0; c < 3; ++c) rgb[c] = 0;
 #endif
-    if (isfinite(t)) {
-        real x[N];
-        for (int i = 0; i < N; ++i) x[i] = o[i] + t * d[i];
+    const maskW hit = isfinite(t);
+    if (ANY(hit)) {
+        realW x[N], colour[3], normal[3];
+        const realW at = SELECT((realW)0, t, hit); /* a missing lane shades its origin, unseen */
+        for (int i = 0; i < N; ++i) x[i] = o[i] + at * d[i];
 #if MODE_SHADED
-        bool front;
-        surface_colour(s, x, d, part, t, rgb, nrm, &front);
+        maskW front;
+        surface_colour(s, x, d, part, t, colour, normal, &front);
+        select3(rgb, colour, hit);
+        select3(nrm, normal, hit);
 #endif
 #if TRANSPARENCY
         see_through(s, x, d, part, t1 - t, t, front, rgb);
@@ -44,24 +58,28 @@ void primary_ray(const Scene *s, real u, real v, real *rgb, real *dist, real *nr
         mirror(s, x, d, part, t, front, nrm, rgb);
 #endif
 #if MODE_NORMALS
-        real view[3];
-        facing_normal(s, x, d, part, nrm, view);
-        for (int c = 0; c < 3; ++c) rgb[c] = (real)0.5 + (real)0.5 * nrm[c];
+        realW view[3];
+        facing_normal(s, x, d, part, normal, view);
+        select3(nrm, normal, hit);
+        for (int c = 0; c < 3; ++c) colour[c] = (real)0.5 + (real)0.5 * nrm[c];
+        select3(rgb, colour, hit);
 #endif
 #if MODE_DEPTH
         /* Near is white, far black. */
         const real near = s->material[M_DEPTH_RANGE], far = s->material[M_DEPTH_RANGE + 1];
-        for (int c = 0; c < 3; ++c) rgb[c] = clamp((far - *dist) / (far - near), (real)0, (real)1);
+        for (int c = 0; c < 3; ++c) colour[c] = clamp((far - *dist) / (far - near), (real)0, (real)1);
+        select3(rgb, colour, hit);
 #endif
 #if MODE_MASK
-        for (int c = 0; c < 3; ++c) rgb[c] = 1;
+        for (int c = 0; c < 3; ++c) rgb[c] = SELECT(rgb[c], (realW)1, hit);
 #endif
     }
 #if CLIP_SURFACE
     /* The clip region's boundary where the ray enters it, a film over everything behind. */
-    if (inside && t0 > 0)
-        for (int c = 0; c < 3; ++c)
-            rgb[c] += s->material[M_CLIP_OPACITY] * (s->material[M_CLIP_COLOUR + c] - rgb[c]);
+    const maskW entered = inside && t0 > 0;
+    for (int c = 0; c < 3; ++c)
+        rgb[c] += SELECT((realW)0, s->material[M_CLIP_OPACITY] * (s->material[M_CLIP_COLOUR + c] - rgb[c]),
+                         entered);
 #endif
 }
 
@@ -110,22 +128,28 @@ __kernel void render(int width, int height, int row0, __global const real *camer
                      __global const real *material, __global const real *planes,
                      __global float *rgba, __global float *depth, __global float *normal)
 {
-    const int px = get_global_id(0), py = row0 + get_global_id(1);
-    if (px >= width || py >= height) return;
-    const size_t pixel = (size_t)(py - row0) * width + px; /* within this band's buffers */
+    /* The tile's first pixel: column x0, row y0 of this band; lane i is pixel (x0 + i % TILE_X,
+     * row0 + y0 + i / TILE_X) of the image. */
+    const int x0 = get_global_id(0) * TILE_X, y0 = get_global_id(1) * TILE_Y;
+    if (x0 >= width || row0 + y0 >= height) return;
     const Scene s = {camera, prm, lights, material, planes, tol};
-    real rgb[3], dist, nrm[3];
+    realW rgb[3], dist, nrm[3];
 #if SUPERSAMPLE
-    const real coverage = supersample(&s, px, py, width, height, rgb, &dist, nrm);
+    const real coverage = supersample(&s, x0, row0 + y0, width, height, rgb, &dist, nrm);
 #endif
 #if !SUPERSAMPLE
-    const real u = (2 * (px + (real)0.5)) / width - 1;
-    const real v = 1 - (2 * (py + (real)0.5)) / height;
+    const realW u = (2 * (x0 + TO_REALW(LANE_INDEX % TILE_X) + (real)0.5)) / width - 1;
+    const realW v = 1 - (2 * (row0 + y0 + TO_REALW(LANE_INDEX / TILE_X) + (real)0.5)) / height;
     primary_ray(&s, u, v, rgb, &dist, nrm);
-    const real coverage = isfinite(dist) ? 1 : 0;
+    const realW coverage = SELECT((realW)0, (realW)1, isfinite(dist));
 #endif
-    for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)rgb[c];
-    rgba[4 * pixel + 3] = (float)coverage;
-    depth[pixel] = (float)dist;
-    for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)nrm[c];
+    for (int i = 0; i < LANES; ++i) {
+        const int x = x0 + i % TILE_X, y = y0 + i / TILE_X;
+        if (x >= width || row0 + y >= height) continue; /* a tile cut by the image's edge */
+        const size_t pixel = (size_t)y * width + x; /* within this band's buffers */
+        for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)LANE(rgb[c], i);
+        rgba[4 * pixel + 3] = (float)LANE(coverage, i);
+        depth[pixel] = (float)LANE(dist, i);
+        for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)LANE(nrm[c], i);
+    }
 }

@@ -3,7 +3,8 @@
  * (algcl/render.py) packs the buffers in the layouts below. Values live here, as arguments, so
  * changing one never rebuilds the program; which effects exist, and how many lights, planes,
  * bounces, layers and samples, are compile-time (#define lines in front of the program, and
- * `#if SWITCH` blocks that algcl/kernel.py resolves before the build).
+ * `#if SWITCH` blocks that algcl/kernel.py resolves before the build). The functions here are
+ * lane-generic (kernels/lanes.cl).
  */
 
 /* camera: R, U, V (image plane), E (eye, perspective), D (direction, parallel), C (clip centre), N
@@ -49,16 +50,16 @@ typedef struct {
 } Scene;
 
 /* The coordinates of v in the orthonormal basis B (3 rows of N). */
-void to_flat(__global const real *B, const real *v, real *out)
+void to_flat(__global const real *B, const realW *v, realW *out)
 {
     for (int k = 0; k < 3; ++k) {
-        real s = 0;
+        realW s = 0;
         for (int i = 0; i < N; ++i) s += B[k * N + i] * v[i];
         out[k] = s;
     }
 }
 
-real dot3(const real *a, const real *b)
+realW dot3(const realW *a, const realW *b)
 {
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
@@ -67,18 +68,18 @@ real dot3(const real *a, const real *b)
  * and the unit vector towards that origin; returns whether the front was hit. The front is the
  * side the gradient points to (where P > 0). At a singular point the gradient vanishes: the
  * normal is then the view vector, rather than NaN. */
-bool facing_normal(const Scene *s, const real *x, const real *d, int part, real *nrm, real *view)
+maskW facing_normal(const Scene *s, const realW *x, const realW *d, intW part, realW *nrm, realW *view)
 {
     __global const real *B = s->camera + CAM_BASIS;
-    real g_n[N], g[3];
+    realW g_n[N], g[3];
     surface_gradient(part, x, s->prm, g_n);
     to_flat(B, g_n, g);
     to_flat(B, d, view);
-    const real dlen = sqrt(dot_n(d, d));
+    const realW dlen = sqrt(dot_lanes(d, d));
     for (int k = 0; k < 3; ++k) view[k] /= -dlen;
-    const real glen = sqrt(dot3(g, g));
-    const bool front = dot3(g, view) >= 0;
+    const realW glen = sqrt(dot3(g, g));
+    const maskW front = dot3(g, view) >= 0, regular = glen > 0 && isfinite(glen);
     for (int k = 0; k < 3; ++k)
-        nrm[k] = (glen > 0 && isfinite(glen)) ? (front ? g[k] : -g[k]) / glen : view[k];
+        nrm[k] = SELECT(view[k], SELECT(-g[k], g[k], front) / glen, regular);
     return front;
 }

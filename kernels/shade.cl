@@ -1,31 +1,26 @@
 /* Shading a hit: Blinn-Phong under directional and point lights, optionally shadowed, with the
- * intersection curves drawn over it. Shading happens in the 3-flat that the image's rays span (for
+ * intersection curves drawn over it. Lane-generic (kernels/lanes.cl) but for shadows and curves,
+ * which only LANES 1 programs hold. Shading happens in the 3-flat that the image's rays span (for
  * 3 coordinates, the space itself): the gradient, view and light vectors are projected onto its
  * orthonormal basis B, so a slice of a hypersurface is lit like the 3-D surface it is.
  */
 
-/* x^n by repeated squaring: PoCL's pow() costs over 100 ns a call, this a few multiplications. */
-real power_int(real x, int n)
+/* Add a light of colour c from the unit direction L to the diffuse and specular sums (lanes facing
+ * away from the light add nothing). */
+void add_light(const realW *L, __global const real *c, const realW *nrm, const realW *view, int shininess,
+               realW *diffuse, realW *specular)
 {
-    real result = 1;
-    for (; n > 0; n >>= 1, x *= x)
-        if (n & 1) result *= x;
-    return result;
-}
-
-/* Add a light of colour c from the unit direction L to the diffuse and specular sums. */
-void add_light(const real *L, __global const real *c, const real *nrm, const real *view, int shininess,
-               real *diffuse, real *specular)
-{
-    real ln = 0, hn = 0, hh = 0;
+    realW ln = 0, hn = 0, hh = 0;
     for (int k = 0; k < 3; ++k) {
-        real h = L[k] + view[k];
+        realW h = L[k] + view[k];
         ln += L[k] * nrm[k];
         hn += h * nrm[k];
         hh += h * h;
     }
-    if (ln > 0) {
-        const real highlight = hn > 0 ? power_int(hn / sqrt(hh), shininess) : 0;
+    const maskW lit = ln > 0;
+    if (ANY(lit)) {
+        const realW highlight = SELECT((realW)0, pow_int(hn / sqrt(hh), shininess), lit && hn > 0);
+        ln = SELECT((realW)0, ln, lit);
         for (int k = 0; k < 3; ++k) {
             diffuse[k] += c[k] * ln;
             specular[k] += c[k] * highlight;
@@ -89,14 +84,14 @@ bool on_curve(const Scene *s, const real *x, const real *nrm, const real *view, 
 
 /* The colour of the surface at x, hit on factor `part` by a ray along d, `path` along it from the
  * eye; also the unit normal there (in the flat, facing the ray) and which side was hit. */
-void surface_colour(const Scene *s, const real *x, const real *d, int part, real path, real *rgb,
-                    real *nrm, bool *front)
+void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, realW path, realW *rgb,
+                    realW *nrm, maskW *front)
 {
     __global const real *B = s->camera + CAM_BASIS;
-    real view[3];
+    realW view[3];
     *front = facing_normal(s, x, d, part, nrm, view);
     const int shininess = (int)s->material[M_SHININESS];
-    real diffuse[3], specular[3];
+    realW diffuse[3], specular[3];
     for (int k = 0; k < 3; ++k) {
         diffuse[k] = s->material[M_AMBIENT];
         specular[k] = 0;
@@ -104,12 +99,12 @@ void surface_colour(const Scene *s, const real *x, const real *d, int part, real
 #if DIR_LIGHTS
     for (int l = 0; l < DIR_LIGHTS; ++l) {
         __global const real *light = s->lights + l * LIGHT_SIZE;
-        real L_n[N], L[3];
+        realW L_n[N], L[3];
         for (int i = 0; i < N; ++i) L_n[i] = light[i];
         to_flat(B, L_n, L);
         /* An n-dimensional light seen from within the flat: its direction there, full strength. */
-        const real Llen = sqrt(dot3(L, L));
-        for (int k = 0; k < 3; ++k) L[k] = Llen > 0 ? L[k] / Llen : 0;
+        const realW Llen = sqrt(dot3(L, L));
+        for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
 #if SHADOWS
         if (in_shadow(s, x, part, nrm, L, INFINITY)) continue;
 #endif
@@ -119,21 +114,22 @@ void surface_colour(const Scene *s, const real *x, const real *d, int part, real
 #if POINT_LIGHTS
     for (int l = 0; l < POINT_LIGHTS; ++l) {
         __global const real *light = s->lights + (DIR_LIGHTS + l) * LIGHT_SIZE;
-        real L_n[N], L[3];
+        realW L_n[N], L[3];
         for (int i = 0; i < N; ++i) L_n[i] = light[i] - x[i];
         /* Towards the light's place seen in the flat; no fall-off with distance. */
         to_flat(B, L_n, L);
-        const real Llen = sqrt(dot3(L, L));
+        const realW Llen = sqrt(dot3(L, L));
 #if SHADOWS
         if (in_shadow(s, x, part, nrm, L, 1)) continue; /* unnormalised, L reaches the light at 1 */
 #endif
-        for (int k = 0; k < 3; ++k) L[k] = Llen > 0 ? L[k] / Llen : 0;
+        for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
         add_light(L, light + N, nrm, view, shininess, diffuse, specular);
     }
 #endif
-    const int base = *front ? M_FRONT : M_BACK;
-    for (int c = 0; c < 3; ++c)
-        rgb[c] = s->material[base + c] * diffuse[c] + s->material[M_SPECULAR] * specular[c];
+    for (int c = 0; c < 3; ++c) {
+        const realW colour = SELECT((realW)s->material[M_BACK + c], (realW)s->material[M_FRONT + c], *front);
+        rgb[c] = colour * diffuse[c] + s->material[M_SPECULAR] * specular[c];
+    }
 #if CURVES
     if (on_curve(s, x, nrm, view, path))
         for (int c = 0; c < 3; ++c) rgb[c] = s->material[M_CURVE_COLOUR + c];

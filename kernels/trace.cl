@@ -1,94 +1,104 @@
-/* The first hit along a ray, shared by the render and intersect kernels. */
+/* The first hit along a ray, shared by the render and intersect kernels; lane-generic (lanes.cl). */
 
 /* The first root t in (t0, t1] of P(o + t d), or INFINITY; *part is the factor of P hit there.
  * The ray is re-expressed as o' = o + t0 d, d' = (t1 - t0) d so that the interval becomes s in (0, 1]:
  * the coefficients are then evaluated at a point near the surface on a short segment, and stay
- * well scaled however far away the camera is. */
-real first_hit(const real *o, const real *d, real t0, real t1, __global const real *prm, real tol,
-               int *part)
+ * well scaled however far away the camera is. Lane-generic: in a packet, lanes with an empty
+ * interval get a constant polynomial (d' = 0), which every solver dismisses at once. */
+realW first_hit(const realW *o, const realW *d, realW t0, realW t1, __global const real *prm, real tol,
+                intW *part)
 {
-    real os[N], ds[N];
-    real w = t1 - t0;
+    realW os[N], ds[N];
+    const maskW live = t1 > t0;
+    t0 = SELECT((realW)0, t0, live);
+    const realW w = SELECT((realW)0, t1 - t0, live);
     for (int i = 0; i < N; ++i) {
         os[i] = o[i] + t0 * d[i];
         ds[i] = w * d[i];
     }
-    real s = surface_first_root(os, ds, prm, tol, part);
-    return s <= 1 ? t0 + s * w : INFINITY;
+    realW s = surface_first_root(os, ds, prm, tol, part);
+    return SELECT((realW)INFINITY, t0 + s * w, s <= 1 && live);
 }
 
 /* Fujiwara's bound: every root of P(o + t d) has |t| <= the returned value. */
-real root_bound(const real *o, const real *d, __global const real *prm)
+realW root_bound(const realW *o, const realW *d, __global const real *prm)
 {
-    real a[MAXDEG + 1], bound = 0;
+    realW a[MAXDEG + 1], bound = 0;
     for (int part = 0; part < NPARTS; ++part) {
-        int n = surface_coefficients(part, o, d, prm, a);
-        while (n > 0 && a[n] == 0) --n;
-        for (int k = 1; k <= n; ++k) {
-            real ratio = fabs(a[n - k] / a[n]);
-            if (k == n) ratio *= (real)0.5;
-            bound = fmax(bound, 2 * pow(ratio, (real)1 / k));
+        const int n = surface_coefficients(part, o, d, prm, a);
+        /* Over each lane's own degree m: its highest non-zero coefficient. */
+        maskW higher = MASK_FALSE;
+        for (int m = n; m > 0; --m) {
+            const maskW top = !higher && a[m] != 0;
+            higher = higher || top;
+            if (!ANY(top)) continue;
+            for (int k = 1; k <= m; ++k) {
+                realW ratio = fabs(a[m - k] / a[m]);
+                if (k == m) ratio *= (real)0.5;
+                bound = SELECT(bound, fmax(bound, 2 * pow(ratio, (realW)1 / k)), top);
+            }
         }
     }
     return bound;
 }
 
+/* The first root t in (tmin, tmax] along each ray; LANES rays a work-item, one after another. */
 __kernel void intersect(__global const real *origins, __global const real *directions,
                         __global const real *prm, real tmin, real tmax, real tol,
                         __global real *t_out)
 {
-    const size_t ray = get_global_id(0);
-    real o[N], d[N];
+    const size_t ray = get_global_id(0) * LANES;
+    realW o[N], d[N];
     for (int i = 0; i < N; ++i) {
-        o[i] = origins[ray * N + i];
-        d[i] = directions[ray * N + i];
+        o[i] = load_lanes(origins + i, ray, N);
+        d[i] = load_lanes(directions + i, ray, N);
     }
     /* No clip sphere here: narrow (tmin, tmax] to where roots can be, measured from the ray's point
      * tc nearest the origin (where surfaces usually are). When the start is far away compared with
      * that region (a distant camera), also start nearer, so that the coefficients are expanded about
      * a point near the surface rather than about the far start, where they cancel. A start that is
      * not far stays exact: moving it rounds the ray, and a ray exactly tangent would be lost. */
-    real dd = dot_n(d, d), od = dot_n(o, d);
-    real tc = dd > 0 ? -od / dd : tmin;
-    tc = fmin(fmax(tc, tmin), isinf(tmax) ? tc : tmax);
-    real centre[N], start[N];
+    realW dd = dot_lanes(d, d), od = dot_lanes(o, d);
+    realW tc = SELECT((realW)tmin, -od / dd, dd > 0);
+    tc = fmin(fmax(tc, tmin), isinf(tmax) ? tc : (realW)tmax);
+    realW centre[N], start[N];
     for (int i = 0; i < N; ++i) {
         centre[i] = o[i] + tc * d[i];
         start[i] = o[i] + tmin * d[i];
     }
-    real reach = root_bound(centre, d, prm) * (1 + 16 * REAL_EPS);
+    realW reach = root_bound(centre, d, prm) * (1 + 16 * REAL_EPS);
     reach += (real)1e-3 * (reach + fabs(tc)) + (real)1e-6 / sqrt(dd); /* a root at tc stays inside */
-    real region = sqrt(dot_n(centre, centre)) + reach * sqrt(dd);
-    bool far_start = sqrt(dot_n(start, start)) > 8 * region;
-    real t0 = far_start ? fmax(tmin, tc - reach) : tmin;
+    realW region = sqrt(dot_lanes(centre, centre)) + reach * sqrt(dd);
+    maskW far_start = sqrt(dot_lanes(start, start)) > 8 * region;
+    realW t0 = SELECT((realW)tmin, fmax(tc - reach, tmin), far_start);
     /* Past the bound, some slack: a root near tc (say, of a tangent ray) then lies inside the
      * interval, away from its end and from the first bisection point. */
-    real t1 = fmin(tmax, tc + reach + (real)0.75 * (tc - t0));
-    int part;
-    t_out[ray] = t1 > t0 ? first_hit(o, d, t0, t1, prm, tol, &part) : INFINITY;
+    realW t1 = fmin(tc + reach + (real)0.75 * (tc - t0), tmax);
+    intW part = 0;
+    store_lanes(t_out, ray, 1, first_hit(o, d, t0, t1, prm, tol, &part));
 }
 
 /* The compiled surface on its own, for tests and studies: a[k] of one factor f(o + t d) per ray ... */
 __kernel void coefficients(__global const real *origins, __global const real *directions,
                            __global const real *prm, int part, __global real *out)
 {
-    const size_t ray = get_global_id(0);
-    real o[N], d[N], a[MAXDEG + 1];
+    const size_t ray = get_global_id(0) * LANES;
+    realW o[N], d[N], a[MAXDEG + 1];
     for (int i = 0; i < N; ++i) {
-        o[i] = origins[ray * N + i];
-        d[i] = directions[ray * N + i];
+        o[i] = load_lanes(origins + i, ray, N);
+        d[i] = load_lanes(directions + i, ray, N);
     }
     surface_coefficients(part, o, d, prm, a);
-    for (int k = 0; k <= MAXDEG; ++k) out[ray * (MAXDEG + 1) + k] = a[k];
+    for (int k = 0; k <= MAXDEG; ++k) store_lanes(out + k, ray, MAXDEG + 1, a[k]);
 }
 
 /* ... and the gradient dP/dx per point. */
 __kernel void gradient(__global const real *points, __global const real *prm, int part,
                        __global real *out)
 {
-    const size_t point = get_global_id(0);
-    real x[N], g[N];
-    for (int i = 0; i < N; ++i) x[i] = points[point * N + i];
-    surface_gradient(part, x, prm, g);
-    for (int i = 0; i < N; ++i) out[point * N + i] = g[i];
+    const size_t point = get_global_id(0) * LANES;
+    realW x[N], g[N];
+    for (int i = 0; i < N; ++i) x[i] = load_lanes(points + i, point, N);
+    surface_gradient((intW)part, x, prm, g);
+    for (int i = 0; i < N; ++i) store_lanes(out + i, point, N, g[i]);
 }

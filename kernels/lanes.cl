@@ -1,0 +1,120 @@
+/* Ray packets: LANES rays per work-item as OpenCL vectors (issue 10). PoCL's CPU device does not
+ * vectorise a one-ray-per-work-item kernel (its remarks blame every builtin call), so the program
+ * does it itself: a lane-generic function is written once on realW / maskW / intW with the macros
+ * below and is the scalar function it always was at LANES 1 (realW = real, maskW = bool, SELECT =
+ * ?:). The host picks LANES per device and precision (algcl/kernel.py: lanes_for).
+ *
+ * Masks are what comparisons of the vector types give: -1 (true) or 0 per lane, combined with
+ * !, && and || (element-wise on vectors; never ~, which is not a negation at LANES 1). A ray that is
+ * done keeps computing with its lane masked off: lanes run in step, a loop runs while ANY lane needs
+ * it.
+ *
+ * A solver's text stands alone (tests build common.cl + one solver), so it may bring this file with
+ * it: the guard keeps one copy per program.
+ */
+#ifndef ALGCL_LANES
+#define ALGCL_LANES
+#ifndef LANES
+#define LANES 1
+#endif
+
+#if LANES == 1
+#define realW real
+#define intW int
+#define maskW bool
+#define SELECT(a, b, m) ((m) ? (b) : (a)) /* b where m, else a */
+#define ANY(m) (m)
+#define ALL(m) (m)
+#define LANE(v, i) (v) /* lane i of a realW, an lvalue */
+#define LANE_INT(v, i) (v)
+#define TO_REALW(v) ((real)(v))
+#define LANE_INDEX 0
+#else
+#define VECTOR_(type, n) type##n
+#define VECTOR(type, n) VECTOR_(type, n)
+#ifdef REAL_DOUBLE
+#define realW VECTOR(double, LANES)
+#define intW VECTOR(long, LANES) /* same lane width as realW, as select() wants */
+#define lane_int long
+#define TO_REALW(v) VECTOR(convert_double, LANES)(v)
+#else
+#define realW VECTOR(float, LANES)
+#define intW VECTOR(int, LANES)
+#define lane_int int
+#define TO_REALW(v) VECTOR(convert_float, LANES)(v)
+#endif
+#define maskW intW
+#define SELECT(a, b, m) select((a), (b), (m))
+#define ANY(m) any(m)
+#define ALL(m) all(m)
+#define LANE(v, i) (((real *)&(v))[i])
+#define LANE_INT(v, i) (((lane_int *)&(v))[i])
+#if LANES == 2
+#define LANE_INDEX ((intW)(0, 1))
+#elif LANES == 4
+#define LANE_INDEX ((intW)(0, 1, 2, 3))
+#elif LANES == 8
+#define LANE_INDEX ((intW)(0, 1, 2, 3, 4, 5, 6, 7))
+#elif LANES == 16
+#define LANE_INDEX ((intW)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#else
+#error "LANES must be 1, 2, 4, 8 or 16"
+#endif
+#endif
+#define MASK_TRUE ((maskW)-1)
+#define MASK_FALSE ((maskW)0)
+
+/* The scalar helpers of common.cl on lanes (at LANES 1 they compute exactly what those do; the
+ * scalar ones stay for the solvers that are not lane-generic). */
+
+/* p(s) = sum a[k] s^k by Horner's rule. */
+realW horner_lanes(const realW *a, int degree, realW s)
+{
+    realW v = a[degree];
+    for (int k = degree - 1; k >= 0; --k)
+        v = v * s + a[k];
+    return v;
+}
+
+/* p(s) and p'(s) together. */
+realW horner_with_derivative_lanes(const realW *a, int degree, realW s, realW *dp)
+{
+    realW v = a[degree], dv = 0;
+    for (int k = degree - 1; k >= 0; --k) {
+        dv = dv * s + v;
+        v = v * s + a[k];
+    }
+    *dp = dv;
+    return v;
+}
+
+/* Whether p(s) is zero as far as rounding in p's coefficients can tell (as zero_within_rounding). */
+maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
+{
+    realW size = 0, power = 1;
+    for (int k = 0; k <= degree; ++k, power *= s) size += fabs(a[k]) * power;
+    return fabs(horner_lanes(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;
+}
+
+/* Rays stored one after another, `stride` values each: value p[0] of rays first .. first + LANES - 1,
+ * one per lane ... */
+realW load_lanes(__global const real *p, size_t first, int stride)
+{
+    realW v;
+    for (int j = 0; j < LANES; ++j) LANE(v, j) = p[(first + j) * stride];
+    return v;
+}
+
+/* ... and back. */
+void store_lanes(__global real *p, size_t first, int stride, realW v)
+{
+    for (int j = 0; j < LANES; ++j) p[(first + j) * stride] = LANE(v, j);
+}
+
+realW dot_lanes(const realW *a, const realW *b)
+{
+    realW s = 0;
+    for (int i = 0; i < N; ++i) s += a[i] * b[i];
+    return s;
+}
+#endif
