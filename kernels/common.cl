@@ -4,12 +4,14 @@
 typedef double real;
 #define REAL_EPS DBL_EPSILON
 #define MAXDEPTH 52 /* bisection levels: below 2^-52 of the interval nothing is resolved */
-#define LOST_PAIR_WIDTH 1e-7 /* see solve_descartes.cl */
+#define LOST_PAIR_WIDTH 1e-6 /* how far off the axis rounding moves a double root: hidden_double_root */
+#define HIDDEN_ROOT_SPAN 4e-6
 #else
 typedef float real;
 #define REAL_EPS FLT_EPSILON
 #define MAXDEPTH 23
 #define LOST_PAIR_WIDTH 3e-4
+#define HIDDEN_ROOT_SPAN 3e-4
 #endif
 #define ZERO_SLACK 64 /* a value within ZERO_SLACK * REAL_EPS of its terms' size is zero */
 
@@ -94,6 +96,29 @@ real polish_root(const real *a, int degree, real s)
         s = s2;
     }
     return s;
+}
+
+/* A double root of p in [lo, hi] that rounding hid (Descartes' rule then counts no sign change
+ * there), or NO_ROOT. Rounding either splits a double root into two real roots closer than the
+ * transforms can resolve or turns it into a complex pair a hair off the axis; either way p has a
+ * critical point x (a sign change of p') where p is zero within rounding, and the pair, near
+ * x +- sqrt(-p(x) / c2) with c2 = p''(x)/2, lies within LOST_PAIR_WIDTH of the axis. The second
+ * test rejects shallow extrema of polynomials whose values are small against their terms. Only
+ * intervals narrower than HIDDEN_ROOT_SPAN are searched: a pair is lost from the counts at about
+ * its distance from the axis, and wider searches took near misses for hits (measured on the
+ * certified suite: in float, 1.2e-3 lost 0.3% of Steiner's random rays and 1.5e-4 two thirds of
+ * the tangent rays; in double, 5e-7 missed Steiner's double lines, 4e-6 finds them all). */
+real hidden_double_root(const real *a, int degree, real lo, real hi, real tol)
+{
+    real da[MAXDEG];
+    for (int k = 0; k < degree; ++k) da[k] = (k + 1) * a[k + 1];
+    real flo = horner(da, degree - 1, lo), fhi = horner(da, degree - 1, hi);
+    if (hi - lo > HIDDEN_ROOT_SPAN || degree < 2 || flo == 0 || fhi == 0 || (flo < 0) == (fhi < 0)) return NO_ROOT;
+    real x = illinois_root(da, degree - 1, lo, hi, flo, fhi, tol), d2;
+    horner_with_derivative(da, degree - 1, x, &d2);
+    real v = horner(a, degree, x);
+    bool near = fabs(v) <= (real)0.5 * fabs(d2) * (real)LOST_PAIR_WIDTH * (real)LOST_PAIR_WIDTH;
+    return near && zero_within_rounding(a, degree, x) ? x : NO_ROOT;
 }
 
 real dot_n(const real *a, const real *b)

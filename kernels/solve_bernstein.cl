@@ -26,15 +26,14 @@ real first_root(const real *a, real tol)
     }
     real lo = 0;
     int level = 0;
-    bool is_left = false, left_half_lost = false;
     for (;;) {
         real width = ldexp((real)1, -level);
         if (lo > 0 && b[0] == 0) return lo; /* a root exactly where the interval starts */
         int v = sign_variations(b, DEG);
-        /* Both halves of a small interval that held roots hold none: a double root that rounding
-         * moved off the real axis (see solve_descartes.cl). */
-        if (v == 0 && left_half_lost && width <= LOST_PAIR_WIDTH && zero_within_rounding(a, DEG, lo)) return lo;
-        left_half_lost = v == 0 && is_left;
+        if (v == 0 && level > 0) { /* a half of an interval that held roots: was one hidden? */
+            real s = hidden_double_root(a, DEG, lo, lo + width, tol);
+            if (s != NO_ROOT) return s;
+        }
         bool split = false;
         real flo, fhi;
         if (v == 0 && b[DEG] == 0 && lo + width >= 1) {
@@ -62,7 +61,6 @@ real first_root(const real *a, real tol)
             stack_level[top] = level + 1;
             ++top;
             ++level;
-            is_left = true;
             continue;
         }
         if (top == 0) return NO_ROOT;
@@ -70,6 +68,5 @@ real first_root(const real *a, real tol)
         for (int i = 0; i <= DEG; ++i) b[i] = stack[top][i];
         lo = stack_lo[top];
         level = stack_level[top];
-        is_left = false;
     }
 }

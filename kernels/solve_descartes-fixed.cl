@@ -18,8 +18,8 @@
  * 4) against double's unit roundoff 2^-53 per coefficient, but it is one scale for all: a small
  * a_k next to a large M keeps few bits (at degree 16, a0 = 0.03 next to M = 3e12 becomes 0). A
  * double root may split into a complex pair about sqrt(E / |p''/2|) off the axis, ~ sqrt((n+1)
- * 2^-B): the lost-pair rule of solve_descartes.cl uses that width (pair_width in first_root, at
- * least LOST_PAIR_WIDTH) and a zero test sized for the quantisation (zero_within_quantisation).
+ * 2^-B), and vanish from the counts: as in solve_descartes.cl, a half of a split interval without
+ * sign variations is searched for a double root of the floating-point p (hidden_double_root).
  *
  * Headroom. The Descartes transform (reverse, then a Taylor shift by 1) and the Taylor shift that
  * makes a right half take every intermediate to at most C(n+1, j+1) max|q| < 2^(n+1) max|q| (all
@@ -133,20 +133,6 @@ bool quantise_fixed(const real *a, long *q)
     return true;
 }
 
-/* Whether p(x) is zero as far as the quantisation (and rounding) can tell: within 16 times the
- * coefficients' quantisation error 2^-B max|a| sum x^k, plus zero_within_rounding's slack. */
-bool zero_within_quantisation(const real *a, real x)
-{
-    real big = 0, size = 0, powers = 0, power = 1;
-    for (int k = 0; k <= DEG; ++k, power *= x) {
-        big = fmax(big, fabs(a[k]));
-        size += fabs(a[k]) * power;
-        powers += power;
-    }
-    real slack = 16 * ldexp(big, -FIXED_BITS) * powers + ZERO_SLACK * REAL_EPS * size;
-    return fabs(horner(a, DEG, x)) <= slack;
-}
-
 /* Newton steps from x that must lower |p|, kept inside (0, 1]. */
 real fixed_polished(const real *a, real x)
 {
@@ -162,15 +148,11 @@ real first_root(const real *a, real tol)
     int stack_level[MAXDEPTH], top = 0;
     int max_level = 0;
     while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
-    /* How far rounding or quantisation can split a double root into a complex pair. */
-    const real pair_width = fmax((real)LOST_PAIR_WIDTH,
-                                 8 * sqrt((real)(DEG + 1) * ldexp((real)1, -FIXED_BITS)));
 
     if (!quantise_fixed(a, q)) return NO_ROOT;
     if (horner(a, DEG, 1) == 0 && a[0] != 0 && fixed_variations(q) == 0) return 1;
     int level = 0;
     ulong pos = 0; /* this interval is [pos, pos + 1] * 2^-level */
-    bool left_half_lost = false; /* this is a right half, and its left half had no root */
     for (;;) {
         real width = ldexp((real)1, -level);
         real lo = (real)pos * width;
@@ -179,10 +161,10 @@ real first_root(const real *a, real tol)
             if (zero_within_rounding(a, DEG, x)) return x;
         }
         int v = fixed_variations(q);
-        if (v == 0 && left_half_lost && width <= pair_width && zero_within_quantisation(a, lo))
-            return lo;
-        /* A left half (pos even) is always followed by its right half, on top of the stack. */
-        left_half_lost = v == 0 && level > 0 && (pos & 1) == 0;
+        if (v == 0 && level > 0) { /* a half of an interval that held roots: was one hidden? */
+            real s = hidden_double_root(a, DEG, lo, lo + width, tol);
+            if (s != NO_ROOT) return s;
+        }
         bool split = v > 1;
         if (v == 1) {
             real hi = lo + width, flo = horner(a, DEG, lo), fhi = horner(a, DEG, hi);

@@ -40,11 +40,10 @@ void normalize_by_power_of_two(real *q)
 }
 
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
- * (a multiple root: tangent rays, singular points) is reported at its midpoint. Rounding often turns
- * a double root into a pair of complex roots a hair off the real axis: the count then drops from 2 to
- * 0 in both halves of a small interval. When that happens below LOST_PAIR_WIDTH (about the square
- * root of the unit roundoff: how far rounding can move a double root) and the polynomial is zero
- * within rounding where the halves meet, the pair is reported there. */
+ * (a multiple root: tangent rays, singular points) is reported at its midpoint. Rounding often hides
+ * a double root from Descartes' rule (a complex pair a hair off the axis, or two real roots too close
+ * for the shifted coefficients): a half of a split interval without sign variations is searched for
+ * one (hidden_double_root in common.cl). */
 real first_root(const real *a, real tol)
 {
     real q[DEG + 1], stack[MAXDEPTH][DEG + 1];
@@ -58,16 +57,15 @@ real first_root(const real *a, real tol)
     if (horner(q, DEG, 1) == 0 && q[0] != 0 && descartes_variations(q) == 0) return 1;
     int level = 0;
     ulong pos = 0; /* this interval is [pos, pos + 1] * 2^-level */
-    bool left_half_lost = false; /* this is a right half, and its left half had no root */
     for (;;) {
         real width = ldexp((real)1, -level);
         if (pos > 0 && q[0] == 0) /* a root exactly where the interval starts */
             return (real)pos * width;
         int v = descartes_variations(q);
-        if (v == 0 && left_half_lost && width <= LOST_PAIR_WIDTH && zero_within_rounding(a, DEG, (real)pos * width))
-            return (real)pos * width;
-        /* A left half (pos even) is always followed by its right half, on top of the stack. */
-        left_half_lost = v == 0 && level > 0 && (pos & 1) == 0;
+        if (v == 0 && level > 0) { /* a half of an interval that held roots: was one hidden? */
+            real s = hidden_double_root(a, DEG, (real)pos * width, (real)(pos + 1) * width, tol);
+            if (s != NO_ROOT) return s;
+        }
         if (v == 1)
             return ((real)pos + illinois_root(q, DEG, 0, 1, q[0], horner(q, DEG, 1), tol / width)) * width;
         if (v > 1 && level >= max_level)

@@ -344,10 +344,6 @@ DOUBLE_LINE_REASON = (
     "are missed or get a later root, as for tangent rays; measured found within 1e-6: ")
 DOUBLE_LINES_KNOWN = {
     ("steiner", "closed"): DOUBLE_LINE_REASON + "61.4% (misses and later roots), at any tol",
-    ("steiner", "descartes"): DOUBLE_LINE_REASON + "73.8% at tol 1e-12 (49.7% before the lost-pair rule)",
-    ("steiner", "bernstein"): DOUBLE_LINE_REASON + "77.2% at tol 1e-12 (67.6% before the lost-pair rule)",
-    ("steiner", "descartes-fixed"): DOUBLE_LINE_REASON + "73.8% at tol 1e-12, as descartes (14 misses, 24 "
-                                    "later roots of 145)",
 }
 
 
@@ -530,7 +526,7 @@ def _fixed_steps_program(n: int):
     from algcl.kernel import kernel_text, solver_at_degree
 
     m = n + 1
-    source = "#define REAL_DOUBLE\n#define N 3\n" + kernel_text("common")
+    source = f"#define REAL_DOUBLE\n#define N 3\n#define MAXDEG {n}\n" + kernel_text("common")
     source += solver_at_degree("descartes-fixed", n)
     source += f"""
 __kernel void fixed_steps(__global const double *coefficients, __global long *out)
@@ -687,7 +683,8 @@ def _first_roots(solver: str, rows: np.ndarray, tol: float = 1e-12) -> np.ndarra
 
     rows = np.ascontiguousarray(rows, np.float64)
     n = rows.shape[1] - 1
-    source = "#define REAL_DOUBLE\n#define N 3\n" + kernel_text("common") + solver_at_degree(solver, n) + f"""
+    source = f"#define REAL_DOUBLE\n#define N 3\n#define MAXDEG {n}\n" + kernel_text("common")
+    source += solver_at_degree(solver, n) + f"""
 __kernel void solve(__global const double *coefficients, double tol, __global double *out)
 {{
     const size_t row = get_global_id(0);
