@@ -24,6 +24,7 @@ examples:
   algcl compile steiner --kernel   # the whole program a device builds
   algcl devices
   algcl bench --size 256 --runs 3  # Mrays/s per surface, solver and precision
+  algcl accuracy steiner --runs 3  # error against certified roots vs speed (pip install 'algcl[accuracy]')
   algcl surfaces
 
 A surface is an .eq file (see docs/eq-format.md) or the name of a shipped one (algcl surfaces).
@@ -136,6 +137,19 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--resolution-sweep", action="store_true", help="time per frame against size")
     b.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     b.add_argument("--device", help="OpenCL device: P:D index or part of its name")
+    a = sub.add_parser("accuracy", help="error against certified roots and speed, per solver, precision "
+                       "and tolerance")
+    a.add_argument("surfaces", nargs="*", help="surfaces (default: steiner, kummer, barth-sextic)")
+    a.add_argument("--solvers", help="comma-separated (default: every solver that handles the degree)")
+    a.add_argument("--precisions", default="float,double,mixed", help="default: float,double,mixed")
+    a.add_argument("--tolerances", default="1e-3,1e-6,1e-9,1e-12", help="default: 1e-3,1e-6,1e-9,1e-12")
+    a.add_argument("--rays", type=int, default=400, help="certified rays per surface (default: 400)")
+    a.add_argument("--size", type=int, default=256, help="image width and height (default: 256)")
+    a.add_argument("--runs", type=int, default=5, help="timed runs per setting (default: 5)")
+    a.add_argument("-o", "--output", default="accuracy", metavar="PREFIX",
+                   help="writes PREFIX.md, .csv, .json and .png (default: accuracy)")
+    a.add_argument("--device", help="OpenCL device: P:D index or part of its name")
+    a.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("devices", help="list OpenCL devices")
     sub.add_parser("surfaces", help="list the shipped surfaces")
     return ap
@@ -298,6 +312,29 @@ def _bench(args) -> None:
         atomic_text(args.json, json.dumps(result, indent=1))
 
 
+def _accuracy(args) -> None:
+    from .accuracy import accuracy, parse_list, require_extras, table, write_outputs
+    from .kernel import SOLVERS
+    from .write import check_folder
+
+    require_extras()
+    solvers = parse_list(args.solvers, "solvers") if args.solvers else None
+    for name in solvers or []:
+        if name not in SOLVERS and name != "auto":
+            raise AlgclError(f"unknown solver '{name}' (known: auto, {', '.join(SOLVERS)})")
+    check_folder(args.output + ".md")  # before the work, not after it
+    log = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    result = accuracy(args.surfaces or None, solvers=solvers,
+                      precisions=parse_list(args.precisions, "precisions"),
+                      tolerances=parse_list(args.tolerances, "tolerances", float), rays=args.rays,
+                      size=args.size, runs=args.runs, device=args.device, log=log)
+    print(table(result))
+    paths = write_outputs(result, args.output)
+    if not args.quiet:
+        print(f"{', '.join(paths)}: {len(result['rows'])} settings in {result['seconds']:.0f} s",
+              file=sys.stderr)
+
+
 def _devices() -> None:
     from .device import list_devices
 
@@ -321,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
             _compile(args)
         elif args.command == "bench":
             _bench(args)
+        elif args.command == "accuracy":
+            _accuracy(args)
         elif args.command == "devices":
             _devices()
         else:

@@ -357,6 +357,11 @@ class Scene:
             raise AlgclError(f"origins {o.shape} and directions {d.shape} must have the same shape")
         if not (math.isfinite(tmin) and tmax > tmin):
             raise AlgclError(f"need a finite tmin below tmax, not ({tmin}, {tmax}]")
+        if precision == "mixed":  # float, and the rays it cannot vouch for again in double
+            from .mixed import intersect
+
+            return intersect(self, o, d, tmin=tmin, tmax=tmax, solver=solver, params=params,
+                             tolerance=tolerance, device=device)
         context, program, _, precision = self._program(solver, precision, device)
         tol = self._tolerance({"tolerance": tolerance}, precision)
         dtype = np.float64 if precision == "double" else np.float32

@@ -1,0 +1,129 @@
+"""Mixed precision: a float pass that vouches for most rays, double for the rest.
+
+``kernels/mixed.cl``'s ``intersect_trust`` finds each ray's first hit in float and flags the answers
+it cannot vouch for: coefficients that lost too many bits (P recomputed from the interval's far end
+disagrees with the coefficients' own reflection), roots that are not clear (the estimated error,
+rounding noise over |P'| plus the last Newton step, is large: near-multiple roots, small |P'|, a
+tolerance not reached), and any factor that may have a root before the one found (Bernstein
+exclusion, also over the whole interval for a miss). The flagged rays are redone in double
+(``first_hits``); the hits it kept get Newton steps in double about the hit point
+(``polish``), so they end with double's accuracy. Timed by OpenCL events: kernel time only, the host
+gathering the flagged rays not counted.
+
+>>> import algcl
+>>> algcl.load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]], precision="mixed").tolist()
+[4.0]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import device as devices
+from .errors import AlgclError
+from .kernel import (
+    DEFAULT_TOLERANCE,
+    build_program,
+    device_has_double,
+    kernel_text,
+    program_source,
+    solver_for,
+)
+from .render import _buffer, kernel
+
+PRECISIONS = ("float", "double", "mixed")
+
+
+@dataclass
+class Hits:
+    """First roots t per ray (inf: none), the kernels' event-timed seconds, and for mixed the rays
+    redone in double."""
+
+    t: np.ndarray
+    seconds: float
+    redone: np.ndarray | None = None
+
+
+class Programs:
+    """One scene's float and double programs for one solver, each with ``kernels/mixed.cl``
+    appended (so one pair of builds serves all three precisions), and a profiling queue. An
+    unbounded interval is narrowed by a root bound (mixed.cl's, not `Scene.intersect`'s)."""
+
+    def __init__(self, scene, solver: str | None = "auto", device: str | None = None):
+        import pyopencl as cl
+
+        self.scene = scene
+        self.context = devices.context_for(device)
+        if not device_has_double(self.context):
+            raise AlgclError(f"the device '{self.context.devices[0].name.strip()}' has no double precision, "
+                             "which double and mixed precision need")
+        self.solver = solver_for(solver, scene.surface.max_part_degree)
+        extra = "\n\n" + kernel_text("mixed")
+        self.programs = {p: build_program(self.context, program_source(scene.surface, self.solver, p) + extra)
+                         for p in ("float", "double")}
+        self.queue = cl.CommandQueue(self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
+
+    def _launch(self, precision: str, name: str, arrays: list, scalars: list, outputs: list) -> float:
+        """Run kernel *name* over the rows of *outputs* (host arrays, filled in place); its seconds."""
+        import pyopencl as cl
+
+        rows = len(outputs[0])
+        if rows == 0:
+            return 0.0
+        flags = cl.mem_flags
+        inputs = [_buffer(self.context, np.ascontiguousarray(a)) for a in arrays]
+        buffers = [cl.Buffer(self.context, flags.READ_WRITE | flags.COPY_HOST_PTR, hostbuf=out)
+                   for out in outputs]
+        event = kernel(self.programs[precision], name)(self.queue, (rows,), None, *inputs, *scalars, *buffers)
+        event.wait()
+        for out, buf in zip(outputs, buffers):
+            cl.enqueue_copy(self.queue, out, buf)
+        self.queue.finish()
+        return (event.profile.end - event.profile.start) * 1e-9
+
+    def intersect(self, origins: np.ndarray, directions: np.ndarray, precision: str, tmin: float = 0.0,
+                  tmax: float = math.inf, tolerance: float | None = None, params: dict | None = None) -> Hits:
+        """The first root in (tmin, tmax] per ray at this precision; *tolerance* defaults to the
+        precision's (mixed: double's; its float pass never goes below float's default)."""
+        if precision not in PRECISIONS:
+            raise AlgclError(f"unknown precision '{precision}' (known: {', '.join(PRECISIONS)})")
+        tol = DEFAULT_TOLERANCE["double" if precision == "mixed" else precision] if tolerance is None \
+            else tolerance
+        prm = self.scene._param_vector(params)
+        if precision != "mixed":
+            return self._plain(origins, directions, precision, prm, tmin, tmax, tol)
+        f32, n = np.float32, len(origins)
+        t, part, trust = np.zeros(n, f32), np.zeros(n, np.int32), np.zeros(n, np.int32)
+        seconds = self._launch("float", "intersect_trust", [origins.astype(f32), directions.astype(f32),
+                                                             prm.astype(f32)],
+                               [f32(tmin), f32(tmax), f32(max(tol, DEFAULT_TOLERANCE["float"]))],
+                               [t, part, trust])
+        t = t.astype(np.float64)
+        redo = trust == 0
+        again = self._plain(origins[redo], directions[redo], "double", prm, tmin, tmax, tol)
+        keep = ~redo & (part >= 0)
+        polished = t[keep]
+        seconds += again.seconds + self._launch("double", "polish", [origins[keep], directions[keep], prm,
+                                                                     part[keep]], [], [polished])
+        t[keep] = polished
+        t[redo] = again.t
+        return Hits(t, seconds, redo)
+
+    def _plain(self, origins, directions, precision, prm, tmin, tmax, tol) -> Hits:
+        dtype = np.float64 if precision == "double" else np.float32
+        t = np.zeros(len(origins), dtype)
+        seconds = self._launch(precision, "first_hits", [origins.astype(dtype), directions.astype(dtype),
+                                                        prm.astype(dtype)],
+                               [dtype(tmin), dtype(tmax), dtype(tol)], [t])
+        return Hits(t.astype(np.float64), seconds)
+
+
+def intersect(scene, origins: np.ndarray, directions: np.ndarray, *, tmin: float, tmax: float,
+              solver: str | None, params: dict | None, tolerance: float | None,
+              device: str | None) -> np.ndarray:
+    """`Scene.intersect` with ``precision="mixed"`` (see the module's docstring)."""
+    tol = scene._tolerance({"tolerance": tolerance}, "double")
+    return Programs(scene, solver, device).intersect(origins, directions, "mixed", tmin, tmax, tol, params).t
