@@ -88,7 +88,7 @@ def solver_for(solver: str | None, degree: int) -> str:
     return solver
 
 
-_DEFINITION = re.compile(r"^(?:real|int|void|bool|ulong|uint)\s+\**(\w+)\s*\(", re.MULTILINE)
+_DEFINITION = re.compile(r"^(?:realW|maskW|intW|real|int|void|bool|ulong|uint)\s+\**(\w+)\s*\(", re.MULTILINE)
 
 
 def solver_at_degree(solver: str, degree: int) -> str:
