@@ -21,7 +21,7 @@ from .camera import Camera, embedded, explicit, framing_eye, look_at, orthonorma
 from .compiler import CompiledSurface, compile_surface
 from .errors import AlgclError
 from .image import Image
-from .kernel import DEFAULT_TOLERANCE, build_program, device_has_double, program_source, solver_for
+from .kernel import DEFAULT_TOLERANCE, build_program, device_has_double, lanes_for, program_source, solver_for
 from .parse import SurfaceSource, parse_source
 from .render import CLIP_SHAPES, MODES, Effects, Shading, render_pixels, run_per_item
 
@@ -43,7 +43,7 @@ VIEW_OVERRIDES = ("eye", "look", "up", "fov", "projection", "clip", "center", "f
                   "curve_width", "mode")
 # Sane limits on the compile-time counts: each light, plane, bounce, layer or sample costs every ray.
 MAX_LIGHTS, MAX_PLANES, MAX_BOUNCES, MAX_LAYERS, MAX_AA = 8, 8, 8, 16, 16
-RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress")
+RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes")
 
 
 def parameter_value(name: str, value) -> float:
@@ -141,7 +141,9 @@ class Scene:
             values[name] = value
         return np.array(list(values.values()) or [0.0], dtype=np.float64)
 
-    def _program(self, solver, precision, device, effects: Effects | None = None):
+    def _program(self, solver, precision, device, effects: Effects | None = None, lanes: int | None = 1):
+        """The built program, its context, solver and precision; *lanes* rays per work-item (None:
+        the device's choice where the effects run in packets, else 1)."""
         context = devices.context_for(device)
         if precision is None:
             precision = "double" if device_has_double(context) else "float"
@@ -149,8 +151,10 @@ class Scene:
             name = context.devices[0].name.strip()
             raise AlgclError(f"the device '{name}' has no double precision; use --precision float")
         solver = solver_for(solver, self.surface.max_part_degree)
-        program = build_program(context, program_source(self.surface, solver, precision, effects))
-        return context, program, solver, precision
+        if lanes is None:
+            lanes = lanes_for(context, precision) if (effects or Effects()).packets else 1
+        program = build_program(context, program_source(self.surface, solver, precision, effects, lanes))
+        return context, program, solver, precision, lanes
 
     def camera(self, width: int, height: int,
                overrides: dict | None = None) -> tuple[Camera, np.ndarray, float]:
@@ -303,22 +307,22 @@ class Scene:
         params = self._param_vector(overrides.get("params"))
         camera, centre, radius = self.camera(width, height, overrides)
         effects, shading = self._settings(camera, overrides)
-        context, program, solver, precision = self._program(
+        context, program, solver, precision, lanes = self._program(
             self.view("solver", overrides), self.view("precision", overrides), overrides.get("device"),
-            effects)
+            effects, overrides.get("lanes"))
         tolerance = self._tolerance(overrides, precision)
         dtype = np.float64 if precision == "double" else np.float32
         start = time.perf_counter()
         rgba, depth, normal = render_pixels(context, program, dtype, camera, centre, radius, shading,
                                             params, width, height, tolerance,
-                                            bool(overrides.get("progress")))
+                                            bool(overrides.get("progress")), lanes)
         elapsed = time.perf_counter() - start
         metadata = {
             "equation": self.source.text, "file": self.source.filename,
             "parameters": ", ".join(f"{k}={v:g}" for k, v in zip(self.surface.params, params)),
             "solver": solver, "precision": precision, "tolerance": f"{tolerance:g}",
             "device": context.devices[0].name.strip(), "render_seconds": f"{elapsed:.4f}",
-            "effects": effects.describe(),
+            "effects": effects.describe(), "lanes": str(lanes),
         }
         return Image(rgba, depth, normal, metadata)
 
@@ -343,11 +347,12 @@ class Scene:
 
     def intersect(self, origins, directions, *, tmin: float = 0.0, tmax: float = math.inf,
                   solver: str = "auto", precision: str = "double", params: dict | None = None,
-                  tolerance: float | None = None, device: str | None = None) -> np.ndarray:
+                  tolerance: float | None = None, device: str | None = None, lanes: int = 1) -> np.ndarray:
         """The first root t in (tmin, tmax] of P(o + t d) for each ray, ``inf`` where none.
 
         *origins* and *directions* have shape (N, n); directions are not normalised and no clip
-        is applied. This runs the kernels' own first-hit code.
+        is applied. This runs the kernels' own first-hit code, *lanes* rays per work-item as a
+        render's packets do (1, 2, 4, 8 or 16; None: the device's choice).
 
         >>> load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]]).round(12).tolist()
         [4.0]
@@ -362,11 +367,11 @@ class Scene:
 
             return intersect(self, o, d, tmin=tmin, tmax=tmax, solver=solver, params=params,
                              tolerance=tolerance, device=device)
-        context, program, _, precision = self._program(solver, precision, device)
+        context, program, _, precision, lanes = self._program(solver, precision, device, None, lanes)
         tol = self._tolerance({"tolerance": tolerance}, precision)
         dtype = np.float64 if precision == "double" else np.float32
         return run_per_item(context, program, "intersect", dtype, [o, d, self._param_vector(params)],
-                            [dtype(tmin), dtype(tmax), dtype(tol)], (len(o),))
+                            [dtype(tmin), dtype(tmax), dtype(tol)], (len(o),), lanes, rows=2)
 
     def coefficients(self, origins, directions, *, part: int = 0, precision: str = "double",
                      params: dict | None = None, device: str | None = None) -> np.ndarray:
@@ -377,7 +382,7 @@ class Scene:
         [[24.0, -10.0, 1.0]]
         """
         o, d = self._rays(origins), self._rays(directions)
-        context, program, _, precision = self._program(None, precision, device)
+        context, program, _, precision, _ = self._program(None, precision, device)
         dtype = np.float64 if precision == "double" else np.float32
         a = run_per_item(context, program, "coefficients", dtype, [o, d, self._param_vector(params)],
                          [np.int32(self._part(part))], (len(o), self.surface.max_part_degree + 1))
@@ -391,7 +396,7 @@ class Scene:
         [[2.0, 4.0, 6.0]]
         """
         x = self._rays(points)
-        context, program, _, precision = self._program(None, precision, device)
+        context, program, _, precision, _ = self._program(None, precision, device)
         dtype = np.float64 if precision == "double" else np.float32
         return run_per_item(context, program, "gradient", dtype, [x, self._param_vector(params)],
                             [np.int32(self._part(part))], x.shape)
