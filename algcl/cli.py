@@ -256,8 +256,12 @@ def _compile(args) -> None:
     scene = load(args.surface, args.coefficients)
     s = scene.surface
     solver = solver_for(args.solver, s.max_part_degree)
-    if args.kernel:
-        print(program_source(s, solver, args.precision or "double"))
+    if args.kernel:  # as a plain render builds it on this device: in packets where it has vectors
+        from .device import context_for
+        from .kernel import lanes_for
+
+        precision = args.precision or "double"
+        print(program_source(s, solver, precision, lanes=lanes_for(context_for(args.device), precision)))
     else:
         print(s.code)
     print(f"/* {scene.source.filename}: degree {s.degree} in {s.dimension} coordinates "
