@@ -10,9 +10,9 @@ forms alternating inside each round (a noisy, shared machine):
 
 * ops: arithmetic operations per ray of the emitted ``part0_coefficients`` (the compiler's count).
 * coefficients: the trace kernel ``coefficients`` alone (a_k of every ray, stored) on the rays a
-  render solves (`solvers.clipped_camera_rays`), by OpenCL event profiling; ns a ray, and the
-  least-squares line ns = a + b ops per form over the surfaces, whose slopes give the cost model's
-  weight (`compiler.TREE_OP_WEIGHT`).
+  render solves (`solvers.clipped_camera_rays`), by OpenCL event profiling; ns a ray, and per
+  surface the ratio of the two forms' ns per operation, whose median is the cost model's weight
+  (`compiler.TREE_OP_WEIGHT`).
 * render: `Scene.render` at --size x --size, primary rays, double precision, the auto solver;
   median Mrays/s of --runs frames after a warm-up frame.
 * accuracy (--rays): `algcl.certify.compare` against certified roots on rays through the clip ball
@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import zlib
+from fractions import Fraction
 
 import numpy as np
 from solvers import clipped_camera_rays
@@ -72,8 +73,10 @@ class CoefficientKernel:
 def coefficient_error(a: np.ndarray, q) -> float:
     """max_k |a_k/|a| - q_k/|q||: how far the computed ray polynomial is from the exact one, both
     scaled to a largest coefficient of 1 (a positive multiple changes no root)."""
-    exact = np.array([float(int(c)) for c in q.coeffs()] + [0.0] * (len(a) - q.degree() - 1))
-    return float(np.max(np.abs(a / np.max(np.abs(a)) - exact / np.max(np.abs(exact)))))
+    coeffs = [int(c) for c in q.coeffs()]
+    top = max(abs(c) for c in coeffs)  # exact integers far beyond float range: scale them exactly
+    exact = np.array([float(Fraction(c, top)) for c in coeffs] + [0.0] * (len(a) - len(coeffs)))
+    return float(np.max(np.abs(a / np.max(np.abs(a)) - exact)))
 
 
 def accuracy(scenes: dict, name: str, count: int, device=None) -> list[str]:
@@ -99,12 +102,6 @@ def accuracy(scenes: dict, name: str, count: int, device=None) -> list[str]:
                     f"{tight.max_rel_error(1, CONDITION):.2g} | {tight.max_rel_error(1):.2g} | "
                     f"{statistics.median(errors):.2g} | {max(errors):.2g} |")
     return rows
-
-
-def fit(ops: list[int], ns: list[float]) -> tuple[float, float]:
-    """(a, b) of the least-squares line ns = a + b ops."""
-    b, a = np.polyfit(np.asarray(ops, float), np.asarray(ns, float), 1)
-    return float(a), float(b)
 
 
 def main() -> None:
@@ -153,13 +150,12 @@ def main() -> None:
               f"{rate['tree'] / rate['expanded']:.2f} |", flush=True)
         if args.rays:
             accuracy_rows += accuracy(scenes, name, args.rays, args.device)
-    if len(ops["tree"]) >= 2:
-        lines = {f: fit(ops[f], per_ray[f]) for f in FORMS}
-        for f, (a, b) in lines.items():
-            print(f"# {f}: coefficients ns/ray = {a:.1f} + {b:.3f} x ops (least squares over the surfaces)")
-        weight = lines["tree"][1] / lines["expanded"][1]
-        print(f"# measured weight (tree ns/op / expanded ns/op): {weight:.2f}; "
-              f"compiler.TREE_OP_WEIGHT = {TREE_OP_WEIGHT:g}")
+    if ops["tree"]:
+        ratios = [(t / n) / (e / m) for t, n, e, m in zip(per_ray["tree"], ops["tree"], per_ray["expanded"],
+                                                           ops["expanded"])]
+        print(f"# the cost of a tree operation against an expanded one (ns/op ratio) per surface: "
+              f"{', '.join(f'{r:.2f}' for r in ratios)}; median {statistics.median(ratios):.2f} "
+              f"(compiler.TREE_OP_WEIGHT = {TREE_OP_WEIGHT:g})")
     if accuracy_rows:
         print(f"\n| surface | form | rays | hits | agreement | failures | max rel error (kappa <= 1e5) | "
               f"tol {TIGHT:g}: agreement | max rel error (kappa <= 1e5) | (all simple roots) | "
