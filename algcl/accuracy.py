@@ -119,8 +119,8 @@ def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _image_error(t: np.ndarray, reference: np.ndarray, pixels: int) -> float:
     hit, ref = np.isfinite(t), np.isfinite(reference)
     both = hit & ref
-    differs = (hit != ref) | (both & (np.abs(np.where(both, t - reference, 0)) > DEPTH_TOLERANCE))
-    return float(np.sum(differs)) / pixels
+    moved = np.abs(t[both] - reference[both]) > DEPTH_TOLERANCE
+    return float(np.sum(hit != ref) + np.sum(moved)) / pixels
 
 
 def _quantiles(values: np.ndarray) -> tuple[float, float]:
@@ -278,6 +278,7 @@ def plot(result: dict, path: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
 
     from .write import check_folder, publish
 
@@ -302,15 +303,18 @@ def plot(result: dict, path: str) -> None:
                     ax.plot(*zip(*front), color=colours[solver], lw=1, label=solver)
             ax.set_xscale("log")
             ax.set_yscale("log")
-            ax.set_xlabel("Mrays/s (kernel time)")
+            ax.xaxis.set_major_formatter(ScalarFormatter())
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xlabel("Mrays/s (kernel time; right is faster)")
             ax.set_ylabel(label)
-            ax.set_title(f"{surface}: {label.split(' (')[0]}", fontsize=10)
+            ax.set_title(f"{surface}: {label.split(' (')[0]} (errors of 0 on the grey line)", fontsize=9)
             ax.axhline(floor / 2, color="0.8", lw=0.5)
-        row[0].legend(fontsize=8, title="solver (front)")
+        row[0].legend(fontsize=7, title="solver: Pareto front", title_fontsize=7)
     handles = [plt.Line2D([], [], marker=m, ls="", color="0.3", label=p) for p, m in MARKERS.items()]
-    fig.legend(handles=handles, loc="upper right", fontsize=8, title="precision; size: tighter tolerance")
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8,
+               title="precision (larger marker: tighter tolerance)", title_fontsize=8)
     fig.suptitle(result["header"].lstrip("# "), fontsize=8)
-    fig.tight_layout(rect=(0, 0, 0.9, 0.97))
+    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
     folder = os.path.dirname(path) or "."
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".accuracy-", suffix=os.path.splitext(path)[1] or ".png")
     os.close(fd)

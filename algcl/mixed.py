@@ -2,7 +2,7 @@
 
 ``kernels/mixed.cl``'s ``intersect_trust`` finds each ray's first hit in float and flags the answers
 it cannot vouch for: coefficients that lost too many bits (P recomputed from the interval's far end
-disagrees with the coefficients' own reflection), roots that are not clear (the estimated error,
+disagrees with the coefficients' values there), roots that are not clear (the estimated error,
 rounding noise over |P'| plus the last Newton step, is large: near-multiple roots, small |P'|, a
 tolerance not reached), and any factor that may have a root before the one found (Bernstein
 exclusion, also over the whole interval for a miss). The flagged rays are redone in double

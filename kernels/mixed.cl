@@ -8,16 +8,7 @@
 #define MIXED_DEPTH 12       /* exclusion: pieces down to 2^-12 of the interval, near a root only */
 #define MIXED_MAX_ERROR 1e-3 /* a float root estimated worse than this (of the interval) is redone */
 #define MIXED_MAX_LOSS 1e-3  /* coefficients with less than ~10 good bits left are redone */
-#define MIXED_NOISE 8        /* rounding of the coefficients themselves, in REAL_EPS of their size */
-
-/* p(1 - s) from p (degree n): a Taylor shift by 1, then s -> -s. */
-void mixed_reflected(const real *a, int n, real *r)
-{
-    for (int k = 0; k <= n; ++k) r[k] = a[k];
-    for (int i = 0; i < n; ++i)
-        for (int k = n - 1; k >= i; --k) r[k] += r[k + 1];
-    for (int k = 1; k <= n; k += 2) r[k] = -r[k];
-}
+#define MIXED_NOISE 2        /* coefficient rounding, in REAL_EPS of their size (1, 2 and 8 measured alike) */
 
 /* Whether every Bernstein coefficient is beyond the noise, all of one sign. */
 bool mixed_one_sign(const real *b, int n, real noise)
@@ -121,8 +112,8 @@ __kernel void first_hits(__global const real *origins, __global const real *dire
 }
 
 /* The first root in (tmin, tmax], its factor (-1: none), and trust[ray] = 1 when the answer holds:
- * the coefficients kept their bits (P recomputed from the far end of the interval agrees with the
- * coefficients' own reflection), the root is a clear one (its estimated error (noise + |p|) / |p'|
+ * the coefficients kept their bits (P and P' at the far end of the interval, recomputed from there,
+ * agree with the coefficients' values), the root is a clear one (its estimated error (noise + |p|) / |p'|
  * below MIXED_MAX_ERROR: near-multiple roots, small |P'| and a tolerance not reached all fail it),
  * and no factor has a root before it (Bernstein exclusion on [0, s - margin]; on all of the
  * interval for a miss). */
@@ -150,15 +141,13 @@ __kernel void intersect_trust(__global const real *origins, __global const real 
     /* The factor hit first, then the others in order. */
     for (int j = 0; j < NPARTS && trusted; ++j) {
         int k = part < 0 ? j : j == 0 ? part : j <= part ? j - 1 : j;
-        real a[MAXDEG + 1], c[MAXDEG + 1], r[MAXDEG + 1];
+        real a[MAXDEG + 1], c[MAXDEG + 1], slope;
         int n = surface_coefficients(k, os, ds, prm, a);
+        /* c: the same factor from the far end, c(u) = p(1 - u) in exact arithmetic. */
         surface_coefficients(k, back, rev, prm, c);
-        mixed_reflected(a, n, r);
-        real size = 0, lost = 0;
-        for (int i = 0; i <= n; ++i) {
-            size += fabs(a[i]);
-            lost += fabs(r[i] - c[i]);
-        }
+        real far = horner_with_derivative(a, n, 1, &slope);
+        real size = 0, lost = fabs(c[0] - far) + fabs(c[1] + slope);
+        for (int i = 0; i <= n; ++i) size += fabs(a[i]);
         real noise = MIXED_NOISE * REAL_EPS * size + lost;
         if (!(lost <= MIXED_MAX_LOSS * size)) trusted = false;
         if (trusted && k == part) {
