@@ -1,0 +1,157 @@
+"""Ray packets (kernels/lanes.cl): the certified conformance suite's cases for the lane-generic
+solvers, run with `Scene.intersect` tracing LANES rays per work-item, and the maths layer's error
+bounds (kernels/maths.cl).
+
+The conformance cases are tests/test_certified.py's own functions, with their ray sets, truth and
+bars, called while ``Scene.intersect`` traces packets: 4 doubles or 8 floats a work-item (PoCL's
+widths on AVX2; OpenCL vectors work on any device). Each (surface, solver, precision, lanes) builds
+one program, as in the scalar suite; the certified truth is shared with it in one pytest run.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import test_certified as certified
+
+import algcl
+from algcl.errors import AlgclError
+from algcl.kernel import LANE_SOLVERS, SOLVERS, kernel_text
+from algcl.scene import Scene
+
+PACKET = {"double": 4, "float": 8}
+
+
+@pytest.fixture
+def packets(monkeypatch):
+    """Scene.intersect in packets; the lane counts it ran with, to check that it did."""
+    scalar, used = Scene.intersect, []
+
+    def intersect(self, origins, directions, **options):
+        lanes = PACKET[options.get("precision", "double")]
+        used.append(lanes)
+        return scalar(self, origins, directions, **{**options, "lanes": lanes})
+
+    monkeypatch.setattr(Scene, "intersect", intersect)
+    return used
+
+
+def _cases():
+    """(test function of the scalar suite, its arguments) for each lane-generic solver; the scalar
+    suite's known failures (strict xfails, by surface and solver) are its own and carry over."""
+    known = {certified.test_random_rays_through_the_surface: certified.RANDOM_KNOWN,
+             certified.test_steiner_double_lines: certified.DOUBLE_LINES_KNOWN,
+             certified.test_higher_degree_random_rays: certified.HIGH_DEGREE_KNOWN}
+    out = []
+    for solver in sorted(LANE_SOLVERS):
+        calls = [(certified.test_sphere_exactly_known_roots, (solver,))]
+        for name in certified.SURFACES:
+            calls += [(certified.test_random_rays_through_the_surface, (name, solver)),
+                      (certified.test_far_camera_with_a_bracketing_interval, (name, solver)),
+                      (certified.test_far_camera_with_tmin_0_and_tmax_inf, (name, solver)),
+                      (certified.test_float_precision, ("ball", name, solver)),
+                      (certified.test_float_precision, ("camera", name, solver))]
+        calls += [(certified.test_tangent_rays_find_the_double_root, ("sphere", solver, tmax))
+                  for tmax in (math.inf, 10.0)]
+        calls += [(certified.test_steiner_triple_point, ("steiner", solver)),
+                  (certified.test_steiner_double_lines, ("steiner", solver)),
+                  (certified.test_float_tangent_rays, ("sphere", solver))]
+        calls += [(certified.test_higher_degree_random_rays, (name, solver))
+                  for name, degree in certified.HIGH_DEGREE.items() if degree <= SOLVERS[solver]]
+        for test, args in calls:
+            reason = known.get(test, {}).get(args[-2:])
+            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+            name = test.__name__.removeprefix("test_") + "-" + "-".join(map(str, args))
+            out.append(pytest.param(test, args, marks=marks, id=name))
+    return out
+
+
+@pytest.mark.parametrize("test, args", _cases())
+def test_certified_case_in_packets(packets, test, args):
+    test(*args)
+    assert packets and all(lanes > 1 for lanes in packets)
+
+
+def test_a_solver_that_is_not_lane_generic_runs_lane_by_lane(packets):
+    """The product of two spheres with auto: the quadratic formula (closed, scalar) inside packets."""
+    assert "closed" not in LANE_SOLVERS
+    certified.test_a_product_of_two_spheres()
+    assert packets
+
+
+def test_rays_past_the_last_whole_packet(packets):
+    """A count that is not a multiple of the lanes: the last packet repeats the last ray."""
+    s = algcl.load("sphere")
+    origins, directions = [(0, 0, -5)] * 5 + [(0, 0, 0)], [(0, 0, 1)] * 5 + [(1, 0, 0)]
+    np.testing.assert_allclose(s.intersect(origins, directions, solver="yuksel"), [4.0] * 5 + [1.0], rtol=1e-12)
+
+
+def test_packet_render_matches_the_scalar_render():
+    """The plain render path in packets (tiles of 2x2 doubles) against one ray per work-item, on a
+    size the tiles do not divide: the same pixels."""
+    s = algcl.load("kummer")
+    scalar = s.render(37, 23, lanes=1, solver="yuksel")
+    packet = s.render(37, 23, lanes=4, solver="yuksel")
+    assert packet.metadata["lanes"] == "4" and scalar.metadata["lanes"] == "1"
+    np.testing.assert_allclose(packet.rgba, scalar.rgba, atol=1e-6)
+    np.testing.assert_allclose(packet.depth, scalar.depth, rtol=1e-6)
+
+
+def test_effects_outside_packets_are_refused():
+    with pytest.raises(AlgclError, match="rays per work-item"):
+        algcl.load("sphere").render(8, 8, shadows=True, lanes=4)
+
+
+# --- The maths layer --------------------------------------------------------------------------------
+
+def _maths(precision: str, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cbrt_newton(x) and pow_int(x, 7) on the device."""
+    import pyopencl as cl
+
+    from algcl.device import context_for
+
+    dtype = np.float64 if precision == "double" else np.float32
+    source = ("#define REAL_DOUBLE\n" if precision == "double" else "") + "#define N 3\n#define MAXDEG 1\n"
+    source += kernel_text("common") + kernel_text("lanes") + kernel_text("maths") + """
+__kernel void maths(__global const real *x, __global real *root, __global real *power)
+{
+    const size_t i = get_global_id(0);
+    root[i] = cbrt_newton(x[i]);
+    power[i] = pow_int(x[i], 7);
+}
+"""
+    context = context_for(None)
+    options = [] if precision == "double" else ["-cl-single-precision-constant"]
+    program = cl.Program(context, source).build(options=options)
+    queue = cl.CommandQueue(context)
+    x = np.ascontiguousarray(x, dtype)
+    src = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=x)
+    outs = [np.empty_like(x), np.empty_like(x)]
+    bufs = [cl.Buffer(context, cl.mem_flags.WRITE_ONLY, x.nbytes) for _ in outs]
+    cl.Kernel(program, "maths")(queue, (len(x),), None, src, *bufs)
+    for host, dev in zip(outs, bufs):
+        cl.enqueue_copy(queue, host, dev)
+    queue.finish()
+    return outs[0], outs[1]
+
+
+@pytest.mark.parametrize("precision, exponent, bound", [("double", 30, 1.0), ("float", 12, 1.0)])
+def test_maths_layer_error_bounds(precision, exponent, bound):
+    """cbrt_newton within `bound` ulp of the true cube root over normal arguments of both signs
+    (kernels/maths.cl states 0.8 and 0.75 ulp), exact at 0, inf and NaN; pow_int(x, 7) within
+    2 log2(7) ulp (about 6) of x^7."""
+    rng = np.random.default_rng(10)
+    x = 10.0 ** rng.uniform(-exponent, exponent, 20000) * rng.choice([-1, 1], 20000)
+    dtype = np.float64 if precision == "double" else np.float32
+    x = x.astype(dtype)
+    root, _ = _maths(precision, x)
+    exact = np.cbrt(x.astype(np.longdouble))
+    ulps = np.abs(root - exact) / np.spacing(np.abs(exact.astype(dtype)))
+    assert ulps.max() <= bound, ulps.max()
+    special = np.array([0.0, -0.0, np.inf, -np.inf, np.nan], dtype)
+    root, _ = _maths(precision, special)
+    assert np.array_equal(root, special, equal_nan=True)
+    y = rng.uniform(0.5, 2, 2000).astype(dtype)
+    _, power = _maths(precision, y)
+    exact = y.astype(np.longdouble) ** 7
+    assert (np.abs(power - exact) / np.spacing(exact.astype(dtype))).max() <= 6
