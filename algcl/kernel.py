@@ -45,12 +45,14 @@ def _solvers() -> tuple[dict[str, int], frozenset[str]]:
     ``real first_root(const real *a, real tol)``: the smallest root in (0, 1] of sum a[k] s^k, or
     NO_ROOT. Its first line says the highest degree it handles, ``// algcl solver: max degree 24``,
     and ends in ``; lanes`` if the file is lane-generic (``realW first_root(const realW *a, real
-    tol)``, kernels/lanes.cl)."""
+    tol)``, kernels/lanes.cl), and in ``; falls back on NAME`` if it calls another solver's
+    ``first_root`` as ``fallback_first_root`` (`solver_at_degree` pastes that one in)."""
     found, lane_generic = {}, set()
     for f in resources.files("algcl.kernels").iterdir():
         if f.name.startswith("solve_") and f.name.endswith(".cl"):
             first = f.read_text().split("\n", 1)[0]
-            m = re.fullmatch(r"// algcl solver: max degree (\d+)(; lanes)?\s*", first)
+            m = re.fullmatch(r"// algcl solver: max degree (\d+)(; lanes)?(?:; falls back on [\w-]+)?\s*",
+                             first)
             if m is None:
                 raise AssertionError(f"{f.name} does not start with '// algcl solver: max degree N'")
             name = f.name[len("solve_"):-len(".cl")]
@@ -96,6 +98,12 @@ def solver_at_degree(solver: str, degree: int) -> str:
     suffixed with the degree (``first_root`` -> ``first_root_d4``), so a program can hold one copy
     per degree of its factors."""
     text = kernel_text(f"solve_{solver}")
+    fallback = re.search(r"; falls back on ([\w-]+)", text.split("\n", 1)[0])
+    if fallback:  # the other solver comes first, every name it defines prefixed with fallback_
+        other = kernel_text(f"solve_{fallback.group(1)}")
+        for name in sorted(set(_DEFINITION.findall(other)), key=len, reverse=True):
+            other = re.sub(rf"\b{name}\b", f"fallback_{name}", other)
+        text = other + "\n" + text
     for name in sorted(set(_DEFINITION.findall(text)), key=len, reverse=True):
         text = re.sub(rf"\b{name}\b", f"{name}_d{degree}", text)
     # A lane-generic solver brings its macro layer, so that common.cl and the solver build alone;

@@ -62,7 +62,8 @@ class SolverKernel:
     def __init__(self, context, solver: str, degree: int, precision: str):
         import pyopencl as cl
 
-        head = ("#define REAL_DOUBLE\n" if precision == "double" else "") + "#define N 3\n"
+        head = "#define REAL_DOUBLE\n" if precision == "double" else ""
+        head += f"#define N 3\n#define MAXDEG {degree}\n"
         source = head + kernel_text("common") + "\n" + solver_at_degree(solver, degree) + f"""
 __kernel void solve(__global const real *coefficients, real tol, __global real *out)
 {{

@@ -339,19 +339,11 @@ def test_steiner_triple_point(name, solver):
     assert np.all(c.rel_errors[at_point] <= 1e-3), c.report(RTOL, 1e-3, CONDITION)
 
 
-DOUBLE_LINE_REASON = (
-    "rays crossing a double line of Steiner's surface exactly (two sheets meet: an even, double root) "
-    "are missed or get a later root, as for tangent rays; measured found within 1e-6: ")
-DOUBLE_LINES_KNOWN = {
-    ("steiner", "closed"): DOUBLE_LINE_REASON + "61.4% (misses and later roots), at any tol",
-}
-
-
-@pytest.mark.parametrize("name, solver", cases(["steiner"], DOUBLE_LINES_KNOWN))
+@pytest.mark.parametrize("name, solver", cases(["steiner"]))
 def test_steiner_double_lines(name, solver):
     """300 rays through points of the double lines on the axes (t = 2, multiplicity 2 where first,
-    145 rays): the same bar as tangent rays, found within 1e-6 on >= 99% of those. Measured: sturm
-    100% (max error 4e-7); the others see DOUBLE_LINES_KNOWN."""
+    145 rays): the same bar as tangent rays, found within 1e-6 on >= 99% of those. Measured: 100%
+    for all but closed, 99.3% (one ray is off by 1.5e-6: rounding split its root into a pair)."""
     c = compare("double lines", name, solver, "double")
     at_point = c.true_t == rays("double lines", name).known_root
     assert at_point.sum() > 100 and (c.multiplicity[at_point] == 2).all()
