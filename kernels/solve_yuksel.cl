@@ -9,14 +9,14 @@
  * in closed form. Level k holds p^(k)/k! (coefficients a[j+k] C(j+k, k): the 1/k! keeps them near
  * the size of a's), of degree n - k; level n - 2 is the quadratic.
  *
- * Lane-synchronous (kernels/lanes.cl): the levels are solved bottom up, every lane of a packet at
- * the same level and interval together. Level k's roots are kept one slot per interval of level
- * k + 1's roots (a monotonic interval holds at most one), NO_ROOT in an empty slot, so the slots
- * are in ascending order in every lane and no lane ever indexes by its own count; the first root
- * of p ends a lane's search, and the packet's search ends with its last lane. (The paper's
- * first-root variant, and this file before packets, is lazy instead: a level finds its next root
- * only when the level above asks for it. That costs fewer roots per ray but lets every ray take
- * its own path, which lanes cannot; the roots found, and so the answers, are the same.) DEG is
+ * As in the paper's first-root variant, the chain is lazy: a level finds its roots from the left
+ * only as far as the level above needs them, and p's first root ends the search. Lane-synchronous
+ * (kernels/lanes.cl): every lane of a packet works on the same level and the same interval at once.
+ * Level k's roots are kept one slot per interval of level k+1's (a monotonic interval holds at
+ * most one root), NO_ROOT in an empty slot, so no lane ever indexes by its own count, and slot j
+ * of level k needs only slots <= j below it: the slots are taken column by column (see
+ * first_root). (Before packets the scalar chain was a per-ray state machine, each ray taking its
+ * own path between levels; the intervals, and so the roots, are the same.) No recursion; DEG is
  * fixed at compile time and the chain's arrays are sized exactly (n+1 + n + ... + 3 values).
  *
  * Two additions to the paper's method. Misses first: when Descartes' rule excludes roots in (0, 1)
@@ -189,54 +189,57 @@ realW first_root(const realW *a, real tol)
         for (int j = 0; j < DEG - k; ++j) next[j] = c[j + 1] * ((real)(j + 1) * inverse);
     }
 
-    /* points: the roots of the level below the one searched, one slot per interval of the level
-     * below that, ascending (NO_ROOT: none); they split (0, 1] into intervals where the searched
-     * level is monotonic. */
-    realW points[DEG - 1], found[DEG - 1];
-    quadratic_roots_inside(chain + LEVEL_START(DEG - 2), points);
-    int count = 2;
-    /* Critical points need less (see the top of the file). */
-    const real tol_critical = fmax(tol, CRITICAL_TOL);
-    maskW searching = open; /* at level 0: lanes without their first root yet */
-    for (int level = DEG - 3; level >= 0; --level) {
+    /* Level k's roots, one slot per interval of level k+1's (slot j ends at k+1's slot j root;
+     * its last slot, DEG-1-k, at s = 1). Slot j of level k needs slots <= j of level k+1 only, so
+     * the slots are taken column by column: slot j of every level, from the quadratic's up to p's,
+     * then slot j+1; each level hands its root up as it goes, keeping the left end and the sign
+     * there of its current interval. A packet stops once p's first root is found in every lane:
+     * the lazy chain, in step. */
+    realW quadratic[2], value[DEG - 2], left[DEG - 2];
+    maskW split[DEG - 2];
+    quadratic_roots_inside(chain + LEVEL_START(DEG - 2), quadratic);
+    for (int level = 0; level < DEG - 2; ++level) {
         const realW *c = chain + LEVEL_START(level);
-        const int d = DEG - level;
         /* The sign just right of s = 0: the first non-zero coefficient (none: the level is zero,
          * the one above constant, and nothing is split). */
-        realW value = 0, left = 0;
-        for (int j = d; j >= 0; --j) value = SELECT(value, c[j], c[j] != 0);
-        const maskW active = level == 0 ? searching : open && value != 0;
-        for (int slot = 0; slot <= count; ++slot) {
-            /* The interval (left, x]: up to the slot's point, or to s = 1 after the last. */
-            const bool end = slot == count;
-            const realW x = end ? (realW)1 : points[slot];
-            const maskW here = (level == 0 ? searching : active) && x <= 1;
-            if (slot < DEG - 1) found[slot] = NO_ROOT;
+        value[level] = 0;
+        for (int j = DEG - level; j >= 0; --j) value[level] = SELECT(value[level], c[j], c[j] != 0);
+        left[level] = 0;
+        split[level] = open && value[level] != 0;
+    }
+    /* Critical points need less (see the top of the file). */
+    const real tol_critical = fmax(tol, CRITICAL_TOL);
+    maskW searching = open; /* lanes without p's first root yet */
+    for (int slot = 0; slot < DEG; ++slot) {
+        realW point = slot < 2 ? quadratic[slot] : (realW)NO_ROOT;
+        for (int level = DEG - 3; level >= 0; --level) {
+            /* The interval (left, x]: up to the point handed up, or to s = 1 in the last slot. */
+            const int last = DEG - 1 - level;
+            const realW x = slot == last ? (realW)1 : point;
+            const maskW here = (level == 0 ? searching : split[level]) && x <= 1 && slot <= last;
+            point = NO_ROOT;
             if (!ANY(here)) continue;
+            const realW *c = chain + LEVEL_START(level);
+            const int d = DEG - level;
             const realW v = horner_lanes(c, d, x);
-            const maskW zero = v == 0, change = !zero && (v < 0) != (value < 0);
+            const maskW zero = v == 0, change = !zero && (v < 0) != (value[level] < 0);
             realW root = x;
             if (ANY(here && change))
-                root = SELECT(x, bracketed_newton(c, d, left, x, value, level == 0 ? tol : tol_critical,
-                                                  here && change), change);
+                root = SELECT(x, bracketed_newton(c, d, left[level], x, value[level],
+                                                  level == 0 ? tol : tol_critical, here && change), change);
             maskW is_root = here && (zero || change);
             /* No sign change at one of p's own critical points: a double root turned into a near
              * miss by rounding (see the top of the file)? */
             const maskW flat = here && !zero && !change;
-            if (level == 0 && !end && ANY(flat))
+            if (level == 0 && slot < last && ANY(flat))
                 is_root = is_root || (flat && lost_double_root(a, chain + LEVEL_START(1), x, v));
-            value = SELECT(value, v, here && !zero); /* at a zero the sign is kept */
-            left = SELECT(left, x, here);
-            if (level == 0) {
-                result = SELECT(result, root, is_root);
-                searching = searching && !is_root;
-                if (!ANY(searching)) return result;
-            } else {
-                found[slot] = SELECT((realW)NO_ROOT, root, is_root);
-            }
+            value[level] = SELECT(value[level], v, here && !zero); /* at a zero the sign is kept */
+            left[level] = SELECT(left[level], x, here);
+            point = SELECT((realW)NO_ROOT, root, is_root);
         }
-        for (int slot = 0; slot <= count && level > 0; ++slot) points[slot] = found[slot];
-        ++count;
+        result = SELECT(result, point, searching && point <= 1);
+        searching = searching && !(point <= 1);
+        if (!ANY(searching)) break;
     }
     return result;
 #endif

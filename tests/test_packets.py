@@ -8,11 +8,13 @@ widths on AVX2; OpenCL vectors work on any device). Each (surface, solver, preci
 one program, as in the scalar suite; the certified truth is shared with it in one pytest run.
 """
 
+import inspect
 import math
 
 import numpy as np
 import pytest
 import test_certified as certified
+from _pytest.mark.structures import ParameterSet
 
 import algcl
 from algcl.errors import AlgclError
@@ -36,12 +38,23 @@ def packets(monkeypatch):
     return used
 
 
+def _scalar_marks(test, args: tuple) -> list:
+    """The marks the scalar suite's parametrisation gives this case: its known failures (strict
+    xfails) carry over, the packets being held to the same bars."""
+    given = dict(zip(inspect.signature(test).parameters, args))
+    marks = []
+    for mark in getattr(test, "pytestmark", []):
+        if mark.name != "parametrize":
+            continue
+        names = [n.strip() for n in mark.args[0].split(",")]
+        for param in mark.args[1]:  # only a pytest.param carries marks
+            if isinstance(param, ParameterSet) and tuple(param.values) == tuple(given.get(n) for n in names):
+                marks += param.marks
+    return marks
+
+
 def _cases():
-    """(test function of the scalar suite, its arguments) for each lane-generic solver; the scalar
-    suite's known failures (strict xfails, by surface and solver) are its own and carry over."""
-    known = {certified.test_random_rays_through_the_surface: certified.RANDOM_KNOWN,
-             certified.test_steiner_double_lines: certified.DOUBLE_LINES_KNOWN,
-             certified.test_higher_degree_random_rays: certified.HIGH_DEGREE_KNOWN}
+    """(test function of the scalar suite, its arguments) for each lane-generic solver."""
     out = []
     for solver in sorted(LANE_SOLVERS):
         calls = [(certified.test_sphere_exactly_known_roots, (solver,))]
@@ -59,10 +72,8 @@ def _cases():
         calls += [(certified.test_higher_degree_random_rays, (name, solver))
                   for name, degree in certified.HIGH_DEGREE.items() if degree <= SOLVERS[solver]]
         for test, args in calls:
-            reason = known.get(test, {}).get(args[-2:])
-            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
             name = test.__name__.removeprefix("test_") + "-" + "-".join(map(str, args))
-            out.append(pytest.param(test, args, marks=marks, id=name))
+            out.append(pytest.param(test, args, marks=_scalar_marks(test, args), id=name))
     return out
 
 
@@ -83,7 +94,8 @@ def test_rays_past_the_last_whole_packet(packets):
     """A count that is not a multiple of the lanes: the last packet repeats the last ray."""
     s = algcl.load("sphere")
     origins, directions = [(0, 0, -5)] * 5 + [(0, 0, 0)], [(0, 0, 1)] * 5 + [(1, 0, 0)]
-    np.testing.assert_allclose(s.intersect(origins, directions, solver="yuksel"), [4.0] * 5 + [1.0], rtol=1e-12)
+    t = s.intersect(origins, directions, solver="yuksel")
+    np.testing.assert_allclose(t, [4.0] * 5 + [1.0], rtol=1e-12)
 
 
 def test_packet_render_matches_the_scalar_render():
