@@ -46,9 +46,11 @@ MAX_TERMS = int(os.environ.get("ALGCL_MAX_TERMS", "20000"))
 VERSION = "5"  # part of the cache key: bump when the generated code changes
 COEFFICIENT_FORMS = ("auto", "expanded", "tree")
 # The cost model of "auto": the tree form is chosen when TREE_OP_WEIGHT x its operations are fewer
-# than the expanded form's after CSE. An operation of either form costs about the same per ray
-# (benchmarks/coefficients.py, docs/performance.md), so the weight is 1.
-TREE_OP_WEIGHT = 1.0
+# than the expanded form's after CSE. The weight is the measured cost of a tree operation against an
+# expanded one (the median ns/op ratio over the suite, benchmarks/coefficients.py: 0.76 and 0.86 in
+# two runs): a tree operation is no dearer, and the expanded form's long blocks of temporaries cost
+# more per operation (Endrass's: 3x). docs/performance.md has the figures.
+TREE_OP_WEIGHT = 0.8
 
 
 @dataclass

@@ -10,7 +10,8 @@ forms alternating inside each round (a noisy, shared machine):
 
 * ops: arithmetic operations per ray of the emitted ``part0_coefficients`` (the compiler's count).
 * coefficients: the trace kernel ``coefficients`` alone (a_k of every ray, stored) on the rays a
-  render solves (`solvers.clipped_camera_rays`), by OpenCL event profiling; ns a ray, and per
+  render solves (`solvers.clipped_camera_rays`), by OpenCL event profiling (the best of 3 launches
+  a round, the median over rounds); ns a ray, and per
   surface the ratio of the two forms' ns per operation, whose median is the cost model's weight
   (`compiler.TREE_OP_WEIGHT`).
 * render: `Scene.render` at --size x --size, primary rays, double precision, the auto solver;
@@ -133,7 +134,7 @@ def main() -> None:
         render_s: dict[str, list[float]] = {f: [] for f in FORMS}
         for run in range(args.runs + 1):  # the first round warms up
             for f in FORMS:
-                kernel_s = kernels[f].seconds()
+                kernel_s = min(kernels[f].seconds() for _ in range(3))  # short: the least disturbed
                 img = scenes[f].render(args.size, args.size, precision="double", device=args.device)
                 if run:
                     coefficient_s[f].append(kernel_s)
