@@ -41,12 +41,16 @@
  * midpoint, and it is a root only if p is zero there within rounding. So a root of p_q that p does
  * not have is not reported, but a root of p that p_q lost is not found.
  *
- * Limits. Roots closer to each other (or to s = 0) than about the displacement bound may become a
- * complex pair of p_q, and the isolator then refines a later root: at degree 16 on Chmutov's
- * surface, whose ray polynomials have coefficients 1e13 times their values, 2 rays in 300
- * (tests/test_certified.py, HIGH_DEGREE_KNOWN); at degree <= 12 none measured. Double roots as in
- * solve_descartes.cl (the lost-pair rule). In float the 24-bit coefficients, not the quantisation,
- * limit the accuracy.
+ * Re-quantising. One scale for all coefficients loses the small ones next to a large M: on
+ * Chmutov's 16-ic, whose ray polynomials have coefficients 1e13 times their values, a0 = -0.027 next
+ * to M = 3e12 quantised to 0, so a root near s = 0 went (2 rays in 300 got a later root). The
+ * intervals [0, 2^-L] of the leftmost chain are therefore quantised afresh from p(2^-L x), whose
+ * coefficients a_k 2^-kL are exact in floating point and whose largest is near the values p takes
+ * there: one more quantisation (n operations) per level of that chain, shifts and adds as before.
+ *
+ * Limits. Roots closer to each other than about the displacement bound may still become a complex
+ * pair of p_q, and the isolator then refines a later root. Double roots as in solve_descartes.cl
+ * (hidden_double_root). In float the 24-bit coefficients, not the quantisation, limit the accuracy.
  *
  * Cost (benchmarks/solvers.py, PoCL on 2 shared CPU cores, the solver alone on a render's rays):
  * 0.65 to 1.1 times descartes' rate, mostly 0.85 to 1.0, from degree 2 to 16: the 64-bit additions
@@ -194,6 +198,11 @@ real first_root(const real *a, real tol)
             ++top;
             pos *= 2;
             ++level;
+            if (pos == 0) { /* [0, 2^-level]: quantise p(2^-level x) afresh (see the top of the file) */
+                real scaled[DEG + 1];
+                for (int k = 0; k <= DEG; ++k) scaled[k] = ldexp(a[k], -k * level);
+                quantise_fixed(scaled, q);
+            }
             continue;
         }
         if (top == 0) return NO_ROOT;

@@ -1,4 +1,4 @@
-// algcl solver: max degree 24
+// algcl solver: max degree 24; falls back on bernstein
 /* Sturm sequences with bisection, then regula falsi: the method of POV-Ray's `sturm` option.
  *
  * p0 = p, p1 = p', p(k+1) = -rem(p(k-1), p(k)). The number of sign changes V(x) of the sequence at x
@@ -7,7 +7,10 @@
  * Illinois regula falsi refines it. A remainder whose coefficients are all below STURM_ZERO of the
  * dividend's is taken as zero: the sequence then ends at gcd(p, p'), which keeps counting multiple
  * roots (tangent rays) once each. The sequence is computed in the working precision; it is the
- * numerically weakest of the isolators at high degree (see docs/solvers.md).
+ * numerically weakest of the isolators at high degree (see docs/solvers.md), and near a close pair
+ * of simple roots a remainder below STURM_ZERO makes it count them once. A count that p's own signs
+ * contradict (p changes sign between 0 and the interval taken as the first root's, or between 0
+ * and 1 when the counts say no root) sends the ray to the Bernstein isolator (solve_bernstein.cl).
  */
 #ifdef REAL_DOUBLE
 #define STURM_ZERO 1e-10
@@ -64,6 +67,13 @@ int sturm_sign_changes(real seq[DEG + 1][DEG + 1], const int *deg, int count, re
     return changes;
 }
 
+/* Whether p's values contradict "no root of p in (0, x)": its sign at 0 and at x differ. */
+bool sign_change_before(const real *a, real x)
+{
+    real fx = horner(a, DEG, x);
+    return a[0] != 0 && fx != 0 && (a[0] < 0) != (fx < 0);
+}
+
 real first_root(const real *a, real tol)
 {
     real seq[DEG + 1][DEG + 1];
@@ -72,12 +82,13 @@ real first_root(const real *a, real tol)
     if (count < 2) return NO_ROOT;
     real lo = 0, hi = 1;
     int vlo = sturm_sign_changes(seq, deg, count, lo), vhi = sturm_sign_changes(seq, deg, count, hi);
-    if (vlo - vhi <= 0) return NO_ROOT;
+    if (vlo - vhi <= 0) return sign_change_before(a, 1) ? fallback_first_root(a, tol) : NO_ROOT;
     for (int it = 0; it < 200; ++it) {
         if (vlo - vhi == 1) {
             real flo = horner(a, DEG, lo), fhi = horner(a, DEG, hi);
             if (flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0))
-                return illinois_root(a, DEG, lo, hi, flo, fhi, tol);
+                return sign_change_before(a, lo) ? fallback_first_root(a, tol)
+                                                 : illinois_root(a, DEG, lo, hi, flo, fhi, tol);
         }
         if (hi - lo <= tol) break; /* a root of even multiplicity, or a cluster */
         real mid = (real)0.5 * (lo + hi);
@@ -85,5 +96,5 @@ real first_root(const real *a, real tol)
         if (vlo - vmid >= 1) { hi = mid; vhi = vmid; }
         else { lo = mid; vlo = vmid; }
     }
-    return (real)0.5 * (lo + hi);
+    return sign_change_before(a, lo) ? fallback_first_root(a, tol) : (real)0.5 * (lo + hi);
 }
