@@ -332,10 +332,10 @@ def write_outputs(result: dict, prefix: str) -> list[str]:
     from .write import atomic_text
 
     paths = [f"{prefix}.{ext}" for ext in ("md", "csv", "json", "png")]
+    plot(result, paths[3])  # first: matplotlib is what most likely fails, before any table is out
     atomic_text(paths[0], table(result) + "\n")
     atomic_text(paths[1], csv_text(result))
     atomic_text(paths[2], json.dumps(result, indent=1, default=float))
-    plot(result, paths[3])
     return paths
 
 
