@@ -254,7 +254,7 @@ def program_source(surface: CompiledSurface, solver: str, precision: str,
     degrees = set(surface.part_degrees)
     if effects.secondary_rays:  # a ray from the surface solves its own factor at one degree less
         degrees |= {d - 1 for d in degrees if d > 1}
-    parts = [header, *(kernel_text(name) for name in ("common", "lanes", "maths")), on_lanes(surface.code)]
+    parts = [header, *(kernel_text(name) for name in ("common", "maths", "lanes")), on_lanes(surface.code)]
     parts += [solver_at_degree(solver, d) for d in sorted(degrees)]
     parts.append(_dispatch(surface.part_degrees, solver, lanes))
     if effects.secondary_rays:

@@ -22,7 +22,7 @@ maskW clip_to_sphere(const realW *o, const realW *d, __global const real *centre
     if (!ANY(inside)) return inside;
     realW h = -(b + copysign(sqrt(disc), b)); /* stable: no cancellation */
     realW r0 = h / a, r1 = c / h;
-    *t0 = fmax(fmin(r0, r1), (real)0);
+    *t0 = fmax(fmin(r0, r1), (realW)0);
     *t1 = fmax(r0, r1);
     inside = inside && *t1 > *t0;
     *t1 = SELECT(*t0, *t1, inside);

@@ -44,9 +44,19 @@
 #define TO_REALW(v) VECTOR(convert_float, LANES)(v)
 #endif
 #define maskW intW
-#define SELECT(a, b, m) select((a), (b), (m))
-#define ANY(m) any(m)
-#define ALL(m) all(m)
+/* Not select(), any() and all(): PoCL's are library calls (select 3 ns a double4 call, the
+ * conditional operator on vectors is one blend instruction); OR-ing halves is a few instructions. */
+#define SELECT(a, b, m) ((m) ? (b) : (a))
+#define ANY_2(m) (((m).s0 | (m).s1) != 0)
+#define ANY_4(m) ANY_2((m).lo | (m).hi)
+#define ANY_8(m) ANY_4((m).lo | (m).hi)
+#define ANY_16(m) ANY_8((m).lo | (m).hi)
+#define ALL_2(m) (((m).s0 & (m).s1) != 0)
+#define ALL_4(m) ALL_2((m).lo & (m).hi)
+#define ALL_8(m) ALL_4((m).lo & (m).hi)
+#define ALL_16(m) ALL_8((m).lo & (m).hi)
+#define ANY(m) VECTOR(ANY_, LANES)(m)
+#define ALL(m) VECTOR(ALL_, LANES)(m)
 #define LANE(v, i) (((real *)&(v))[i])
 #define LANE_INT(v, i) (((lane_int *)&(v))[i])
 #if LANES == 2
@@ -110,6 +120,18 @@ void store_lanes(__global real *p, size_t first, int stride, realW v)
 {
     for (int j = 0; j < LANES; ++j) p[(first + j) * stride] = LANE(v, j);
 }
+
+/* x^n for a whole n >= 0, by repeated squaring: exact for n <= 2 and within about (2 log2 n) ulps
+ * of the rounded x^n otherwise (each multiplication rounds once); pow() would cost 170 ns
+ * (kernels/maths.cl). */
+realW pow_int(realW x, int n)
+{
+    realW result = 1;
+    for (; n > 0; n >>= 1, x *= x)
+        if (n & 1) result *= x;
+    return result;
+}
+
 
 realW dot_lanes(const realW *a, const realW *b)
 {

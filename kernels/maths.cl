@@ -1,19 +1,25 @@
-/* Cheap replacements for PoCL's slow maths builtins (measured per call on the 2-core CPU device:
- * cbrt 60 ns, pow 170 ns, acos 18-27 ns, cos 28-37 ns, against 0.5-1.5 ns for an arithmetic
- * operation). Each states its error bound; tests/test_packets.py checks it on the device. Written on
- * the lane types (kernels/lanes.cl) where lane-generic code calls them; the ones for scalar solvers
- * (cbrt_newton, for the closed form) on real.
+/* Cheap replacements for PoCL's slow maths builtins. PoCL 3.0's builtins are library calls, not
+ * instructions: measured per double4 call on the 2-core CPU device, fabs 9 ns (the instruction: a
+ * bit mask, ~0), cbrt 60 ns, pow 170 ns, acos 18-27 ns, cos 28-37 ns, against 0.5-1.5 ns for an
+ * arithmetic operation. Each replacement states its error bound; tests/test_packets.py checks the
+ * approximate ones on the device. Integer powers: pow_int (kernels/lanes.cl), repeated squaring.
  */
 
-/* x^n for a whole n >= 0, by repeated squaring: exact for n <= 2 and within about (2 log2 n) ulps
- * of the rounded x^n otherwise (each multiplication rounds once); pow() would cost 170 ns. */
-realW pow_int(realW x, int n)
-{
-    realW result = 1;
-    for (; n > 0; n >>= 1, x *= x)
-        if (n & 1) result *= x;
-    return result;
-}
+/* fabs, fmin and fmax as clang's element-wise builtins: the instructions themselves (llvm.fabs,
+ * llvm.minnum, llvm.maxnum), with exactly the OpenCL functions' results, NaN handling included:
+ * no error. For every program (scalar solvers too); other compilers keep their own. Both arguments
+ * of fmin and fmax must have the same type (no vector-with-scalar form). */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_elementwise_abs) && __has_builtin(__builtin_elementwise_min) \
+    && __has_builtin(__builtin_elementwise_max)
+#undef fabs
+#undef fmin
+#undef fmax
+#define fabs(x) __builtin_elementwise_abs(x)
+#define fmin(x, y) __builtin_elementwise_min(x, y)
+#define fmax(x, y) __builtin_elementwise_max(x, y)
+#endif
+#endif
 
 /* The real cube root, for the closed-form cubic: a first guess from the exponent bits (the bit
  * pattern divided by 3 plus a constant, W. Kahan's trick: within 3.5% of the root), then Newton

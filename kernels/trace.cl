@@ -60,7 +60,7 @@ __kernel void intersect(__global const real *origins, __global const real *direc
      * not far stays exact: moving it rounds the ray, and a ray exactly tangent would be lost. */
     realW dd = dot_lanes(d, d), od = dot_lanes(o, d);
     realW tc = SELECT((realW)tmin, -od / dd, dd > 0);
-    tc = fmin(fmax(tc, tmin), isinf(tmax) ? tc : (realW)tmax);
+    tc = fmin(fmax(tc, (realW)tmin), isinf(tmax) ? tc : (realW)tmax);
     realW centre[N], start[N];
     for (int i = 0; i < N; ++i) {
         centre[i] = o[i] + tc * d[i];
@@ -70,10 +70,10 @@ __kernel void intersect(__global const real *origins, __global const real *direc
     reach += (real)1e-3 * (reach + fabs(tc)) + (real)1e-6 / sqrt(dd); /* a root at tc stays inside */
     realW region = sqrt(dot_lanes(centre, centre)) + reach * sqrt(dd);
     maskW far_start = sqrt(dot_lanes(start, start)) > 8 * region;
-    realW t0 = SELECT((realW)tmin, fmax(tc - reach, tmin), far_start);
+    realW t0 = SELECT((realW)tmin, fmax(tc - reach, (realW)tmin), far_start);
     /* Past the bound, some slack: a root near tc (say, of a tangent ray) then lies inside the
      * interval, away from its end and from the first bisection point. */
-    realW t1 = fmin(tc + reach + (real)0.75 * (tc - t0), tmax);
+    realW t1 = fmin(tc + reach + (real)0.75 * (tc - t0), (realW)tmax);
     intW part = 0;
     store_lanes(t_out, ray, 1, first_hit(o, d, t0, t1, prm, tol, &part));
 }

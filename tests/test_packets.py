@@ -124,7 +124,7 @@ def _maths(precision: str, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     dtype = np.float64 if precision == "double" else np.float32
     source = ("#define REAL_DOUBLE\n" if precision == "double" else "") + "#define N 3\n#define MAXDEG 1\n"
-    source += kernel_text("common") + kernel_text("lanes") + kernel_text("maths") + """
+    source += kernel_text("common") + kernel_text("maths") + kernel_text("lanes") + """
 __kernel void maths(__global const real *x, __global real *root, __global real *power)
 {
     const size_t i = get_global_id(0);
