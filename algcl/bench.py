@@ -128,6 +128,52 @@ def _scene_for(name: str):
     return load(name)
 
 
+def clipped_camera_rays(scene, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pixel-centre rays of a size x size view, as chords of the clip sphere (t in (0, 1])."""
+    camera, centre, radius = scene.camera(size, size)
+    u = (np.arange(size) + 0.5) / size * 2 - 1
+    uu, vv = np.meshgrid(u, -u)
+    points = (np.asarray(camera.R) + uu.reshape(-1, 1) * np.asarray(camera.U)
+              + vv.reshape(-1, 1) * np.asarray(camera.V))
+    if camera.perspective:
+        eye = np.broadcast_to(np.asarray(camera.E, float), points.shape)
+        d = points - eye
+    else:
+        eye, d = points, np.broadcast_to(np.asarray(camera.D, float), points.shape)
+    oc = eye - centre  # |eye + t d - centre| = radius
+    a, b, c = np.sum(d * d, 1), np.sum(oc * d, 1), np.sum(oc * oc, 1) - radius**2
+    disc = b * b - a * c
+    root = np.sqrt(np.maximum(disc, 0))
+    t0, t1 = np.maximum((-b - root) / a, 0.0), (-b + root) / a
+    hit = (disc > 0) & (t1 > t0)
+    return eye[hit] + t0[hit, None] * d[hit], (t1[hit] - t0[hit])[:, None] * d[hit]
+
+
+def solver_operations(scene, solver: str, precision: str, device=None,
+                      size: int = 128) -> tuple[float | None, float]:
+    """The arithmetic operations per ray of the solver, counted (`algcl.opcount`) on the
+    coefficients of the render's own clipped rays at size x size (None without a C++ compiler),
+    and the fraction of pixels whose ray reaches a solver (the others miss the clip sphere).
+
+    >>> from algcl import load
+    >>> ops, share = solver_operations(load("sphere"), "closed", "double", size=16)
+    >>> ops > 0 and 0 < share <= 1
+    True
+    """
+    from .opcount import compiler
+    from .opcount import solver_operations as counted
+
+    o, d = clipped_camera_rays(scene, size)
+    share = len(o) / (size * size)
+    if compiler() is None:
+        return None, share
+    total = 0.0
+    for part, degree in enumerate(scene.surface.part_degrees):
+        a = scene.coefficients(o, d, part=part, precision=precision, device=device)
+        total += counted(solver, degree, precision, a)[0]
+    return total, share
+
+
 def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers=("auto",),
               precisions=("float", "double"), device: str | None = None) -> list[dict]:
     """One row per surface x solver x precision: build times, first launch, frame times."""
@@ -168,6 +214,7 @@ def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers=("au
             for precision, e in entries.items():
                 med = statistics.median(e["times"])
                 counts = scene.surface.counts["coefficients"]["after"]
+                solver_ops, solved_share = solver_operations(scene, e["solver"], precision, device)
                 rows.append({
                     "surface": name, "degree": scene.surface.degree, "solver": e["solver"],
                     "precision": precision, "size": size, "runs": runs,
@@ -177,6 +224,7 @@ def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers=("au
                     "mrays_s_max": size * size / min(e["times"]) / 1e6,
                     "build_cold_s": e["build_cold_s"], "build_warm_s": e["build_warm_s"],
                     "first_frame_s": e["first_frame_s"], "coefficient_ops": counts,
+                    "solver_ops": solver_ops, "solved_share": solved_share,
                     "threads": int(os.environ.get("POCL_MAX_PTHREAD_COUNT", "0")) or None,
                     "device": facts["device"], "compute_units": facts["compute_units"],
                 })
@@ -184,20 +232,27 @@ def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers=("au
 
 
 def table(rows: list[dict], peaks: dict | None = None) -> str:
-    """The rows as a markdown table (and a roofline column when peaks are known)."""
+    """The rows as a markdown table, with a roofline when peaks are known: the arithmetic per pixel
+    (the share of pixels whose ray reaches a solver, times the compiler's coefficient operations
+    plus the solver's counted ones, `solver_operations`; "?" where they could not be counted)
+    against the measured peak gives the rate the device could reach at most; the last column is
+    how much of it the kernel gets. Camera, clipping and shading arithmetic are not counted."""
     head = ("| surface | deg | solver | precision | threads | Mrays/s (median) | min | max | ms/frame | "
-            "build cold s | warm s | first frame s | coeff ops/ray | coeff GFLOP/s (% of peak) |")
+            "build cold s | warm s | first frame s | ops/pixel (coeff + solver) | "
+            "bound Mrays/s (% reached) |")
     lines = [head, "|" + " --- |" * 14]
     for r in rows:
-        gflops = r["mrays_s"] * r["coefficient_ops"] / 1e3
+        solver_ops = r.get("solver_ops")
+        ops = r["solved_share"] * (r["coefficient_ops"] + (solver_ops or 0))
         peak = (peaks or {}).get(r["precision"])
-        share = f"{gflops:.1f} ({100 * gflops / peak:.1f}%)" if peak else f"{gflops:.1f}"
+        bound = f"{peak * 1e3 / ops:.0f} ({100 * r['mrays_s'] * ops / (peak * 1e3):.1f}%)" if peak else "-"
+        counted = f"{solver_ops:.0f}" if solver_ops is not None else "?"
         lines.append(
             f"| {r['surface']} | {r['degree']} | {r['solver']} | {r['precision']} | "
             f"{r['threads'] or 'all'} | "
             f"{r['mrays_s']:.2f} | {r['mrays_s_min']:.2f} | {r['mrays_s_max']:.2f} | "
             f"{1e3 * r['median_s']:.1f} | {r['build_cold_s']:.2f} | {r['build_warm_s']:.2f} | "
-            f"{r['first_frame_s']:.2f} | {r['coefficient_ops']} | {share} |")
+            f"{r['first_frame_s']:.2f} | {ops:.0f} ({r['coefficient_ops']} + {counted}) | {bound} |")
     return "\n".join(lines)
 
 

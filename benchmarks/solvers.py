@@ -27,33 +27,12 @@ import time
 import numpy as np
 
 import algcl
-from algcl.bench import run_header
+from algcl.bench import clipped_camera_rays, run_header
 from algcl.device import context_for
-from algcl.kernel import SOLVERS, kernel_text, solver_at_degree
+from algcl.kernel import DEFAULT_TOLERANCE, SOLVERS, kernel_text, solver_at_degree
 
 SURFACES = ["sphere", "torus", "steiner", "kummer", "barth-sextic", "endrass-octic", "chmutov-dodecic",
             "chmutov-16"]
-
-
-def clipped_camera_rays(scene, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """The pixel-centre rays of a size x size view, as chords of the clip sphere (t in (0, 1])."""
-    camera, centre, radius = scene.camera(size, size)
-    u = (np.arange(size) + 0.5) / size * 2 - 1
-    uu, vv = np.meshgrid(u, -u)
-    points = (np.asarray(camera.R) + uu.reshape(-1, 1) * np.asarray(camera.U)
-              + vv.reshape(-1, 1) * np.asarray(camera.V))
-    if camera.perspective:
-        eye = np.broadcast_to(np.asarray(camera.E, float), points.shape)
-        d = points - eye
-    else:
-        eye, d = points, np.broadcast_to(np.asarray(camera.D, float), points.shape)
-    oc = eye - centre  # |eye + t d - centre| = radius
-    a, b, c = np.sum(d * d, 1), np.sum(oc * d, 1), np.sum(oc * oc, 1) - radius**2
-    disc = b * b - a * c
-    root = np.sqrt(np.maximum(disc, 0))
-    t0, t1 = np.maximum((-b - root) / a, 0.0), (-b + root) / a
-    hit = (disc > 0) & (t1 > t0)
-    return eye[hit] + t0[hit, None] * d[hit], (t1[hit] - t0[hit])[:, None] * d[hit]
 
 
 class SolverKernel:
@@ -77,7 +56,7 @@ __kernel void solve(__global const real *coefficients, real tol, __global real *
         self.kernel = cl.Kernel(cl.Program(context, source).build(options=options), "solve")
         self.queue = cl.CommandQueue(context, properties=cl.command_queue_properties.PROFILING_ENABLE)
         self.dtype = np.float64 if precision == "double" else np.float32
-        self.tol = self.dtype(algcl.kernel.DEFAULT_TOLERANCE[precision])
+        self.tol = self.dtype(DEFAULT_TOLERANCE[precision])
         self.context = context
 
     def seconds(self, coefficients: np.ndarray) -> float:

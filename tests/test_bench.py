@@ -24,6 +24,7 @@ def test_rows_cover_every_surface_and_precision(result):
         assert 0 < r["min_s"] <= r["median_s"] <= r["max_s"]
         assert r["mrays_s_min"] <= r["mrays_s"] <= r["mrays_s_max"]
         assert r["build_cold_s"] > 0 and r["build_warm_s"] > 0 and r["coefficient_ops"] > 0
+        assert r["solver_ops"] > 0 and 0 < r["solved_share"] <= 1  # this machine has a C++ compiler
     assert result["facts"]["compute_units"] >= 1 and result["facts"]["driver"]
     assert result["peak_gflops"]["float"] > 0
 
@@ -32,6 +33,7 @@ def test_report_is_a_markdown_table(result):
     text = bench.report(result)
     assert "| surface | deg | solver |" in text
     assert text.count("| sphere |") == 2 and "measured peak" in text
+    assert "ops/pixel (coeff + solver)" in text and "% reached" in text
 
 
 def test_chebyshev_family_has_the_right_degree():
