@@ -250,18 +250,17 @@ def _sweep(args) -> None:
 
 
 def _compile(args) -> None:
-    from .kernel import program_source, solver_for
+    from .device import context_for
+    from .kernel import lanes_for, program_source, solver_for
     from .scene import load
 
     scene = load(args.surface, args.coefficients)
     s = scene.surface
-    solver = solver_for(args.solver, s.max_part_degree)
-    if args.kernel:  # as a plain render builds it on this device: in packets where it has vectors
-        from .device import context_for
-        from .kernel import lanes_for
-
-        precision = args.precision or "double"
-        print(program_source(s, solver, precision, lanes=lanes_for(context_for(args.device), precision)))
+    precision = args.precision or "double"
+    lanes = lanes_for(context_for(args.device), precision)  # as a plain render on this device
+    solver = solver_for(args.solver, s.max_part_degree, lanes)
+    if args.kernel:
+        print(program_source(s, solver, precision, lanes=lanes))
     else:
         print(s.code)
     print(f"/* {scene.source.filename}: degree {s.degree} in {s.dimension} coordinates "

@@ -74,14 +74,19 @@ def lanes_for(context, precision: str) -> int:
     return max((w for w in TILES if w <= width), default=1)
 
 
-def solver_for(solver: str | None, degree: int) -> str:
-    """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree."""
+def solver_for(solver: str | None, degree: int, lanes: int = 1) -> str:
+    """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree, in a
+    program tracing *lanes* rays per work-item."""
     if solver in (None, "auto"):
         # From the certified suite and benchmarks/solvers.py (docs/solvers.md): the quadratic formula
         # is exact enough; Yuksel's derivative chain is as fast as the closed forms at degree 3-4
         # and keeps double roots (Steiner's double lines: 100% against 61%); above, the paper's
-        # isolator is the fastest that passes every bar.
-        return "closed" if degree <= 2 else "yuksel" if degree <= 4 else "descartes"
+        # isolator is the fastest that passes every bar. In packets the chain is lane-synchronous
+        # and the isolators run lane by lane: the chain is the faster up to degree 16 there
+        # (benchmarks/packets.py, docs/performance.md).
+        if degree <= 2:
+            return "closed"
+        return "yuksel" if degree <= (16 if lanes > 1 else 4) else "descartes"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")
     if degree > SOLVERS[solver]:
@@ -241,7 +246,7 @@ def program_source(surface: CompiledSurface, solver: str, precision: str,
     effects = effects or Effects()
     if lanes not in TILES or (lanes > 1 and not effects.packets):
         raise AlgclError(f"cannot trace {lanes} rays per work-item with effects: {effects.describe()}")
-    solver = solver_for(solver, surface.max_part_degree)
+    solver = solver_for(solver, surface.max_part_degree, lanes)
     packets = f"; {lanes} rays per work-item" if lanes > 1 else ""
     header = f"/* algcl: {solver} solver, {precision} precision{packets}; effects: {effects.describe()} */\n"
     if precision == "double":

@@ -150,9 +150,9 @@ class Scene:
         elif precision == "double" and not device_has_double(context):
             name = context.devices[0].name.strip()
             raise AlgclError(f"the device '{name}' has no double precision; use --precision float")
-        solver = solver_for(solver, self.surface.max_part_degree)
         if lanes is None:
             lanes = lanes_for(context, precision) if (effects or Effects()).packets else 1
+        solver = solver_for(solver, self.surface.max_part_degree, lanes)
         program = build_program(context, program_source(self.surface, solver, precision, effects, lanes))
         return context, program, solver, precision, lanes
 

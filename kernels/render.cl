@@ -31,7 +31,8 @@ void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, real
     intW part = 0;
     const maskW inside = clip_ray(s, o, d, &t0, &t1);
     /* A packet whose rays all miss the clip region solves nothing. */
-    if (ANY(inside)) t = SELECT(t, first_hit(o, d, t0, SELECT(t0, t1, inside), s->prm, s->tol, &part), inside);
+    if (ANY(inside))
+        t = SELECT(t, first_hit(o, d, t0, SELECT(t0, t1, inside), s->prm, s->tol, &part), inside);
     *dist = t * sqrt(dot_lanes(d, d));
     for (int k = 0; k < 3; ++k) nrm[k] = 0;
 #if MODE_SHADED

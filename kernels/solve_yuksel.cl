@@ -62,15 +62,15 @@
 /* In the lanes of `todo`: the root in (lo, hi) of c (degree d) whose values at lo and hi differ in
  * sign, flo having the sign at lo. Newton steps from the midpoint, kept while they stay inside the
  * bracket that each new value shrinks; bisection otherwise. A lane stops when a step is at most tol,
- * or the bracket is that narrow, or, once steps are below sqrt(tol), at the second value below
+ * or the bracket is that narrow, or, once steps are below near = sqrt(tol), at the second value below
  * eps sum |c_j| x^j (about the rounding in Horner's rule: the steps are then noise; in float at
  * Chmutov's degree 16 they wandered for 5 to 7 more iterations a root in a band wider than tol.
  * Stopping at the first such value cost accuracy: 2.6e-4 to 5.2e-4 in the 99th percentile error of
  * float on Steiner's surface). */
-realW bracketed_newton(const realW *c, int d, realW lo, realW hi, realW flo, real tol, maskW todo)
+realW bracketed_newton(const realW *c, int d, realW lo, realW hi, realW flo, real tol, real near,
+                       maskW todo)
 {
     realW x = (real)0.5 * (lo + hi), root = x;
-    const real near = sqrt(tol);
     intW noisy = 0;
     maskW running = todo;
     for (int it = 0; it < 200 && ANY(running); ++it) {
@@ -208,7 +208,7 @@ realW first_root(const realW *a, real tol)
         split[level] = open && value[level] != 0;
     }
     /* Critical points need less (see the top of the file). */
-    const real tol_critical = fmax(tol, CRITICAL_TOL);
+    const real tol_critical = fmax(tol, CRITICAL_TOL), near = sqrt(tol), near_critical = sqrt(tol_critical);
     maskW searching = open; /* lanes without p's first root yet */
     for (int slot = 0; slot < DEG; ++slot) {
         realW point = slot < 2 ? quadratic[slot] : (realW)NO_ROOT;
@@ -224,9 +224,13 @@ realW first_root(const realW *a, real tol)
             const realW v = horner_lanes(c, d, x);
             const maskW zero = v == 0, change = !zero && (v < 0) != (value[level] < 0);
             realW root = x;
-            if (ANY(here && change))
-                root = SELECT(x, bracketed_newton(c, d, left[level], x, value[level],
-                                                  level == 0 ? tol : tol_critical, here && change), change);
+            if (ANY(here && change)) {
+                const bool own = level == 0; /* p's root, or a critical point */
+                const realW inner = bracketed_newton(c, d, left[level], x, value[level],
+                                                     own ? tol : tol_critical, own ? near : near_critical,
+                                                     here && change);
+                root = SELECT(x, inner, change);
+            }
             maskW is_root = here && (zero || change);
             /* No sign change at one of p's own critical points: a double root turned into a near
              * miss by rounding (see the top of the file)? */

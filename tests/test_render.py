@@ -105,6 +105,7 @@ def test_exr_round_trip(sphere, tmp_path):
     assert tuple(spec.channelnames) == ("R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z")
     assert (spec.width, spec.height) == (40, 30)
     assert spec.getattribute("algcl:solver") == "closed"
+    assert spec.getattribute("algcl:lanes") == img.metadata["lanes"]
     assert spec.getattribute("algcl:precision") == "double"
     assert "x^2 + y^2 + z^2 = 1" in spec.getattribute("algcl:equation")
     assert float(spec.getattribute("algcl:render_seconds")) > 0
