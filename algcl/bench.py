@@ -129,24 +129,13 @@ def _scene_for(name: str):
 
 
 def clipped_camera_rays(scene, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """The pixel-centre rays of a size x size view, as chords of the clip sphere (t in (0, 1])."""
-    camera, centre, radius = scene.camera(size, size)
-    u = (np.arange(size) + 0.5) / size * 2 - 1
-    uu, vv = np.meshgrid(u, -u)
-    points = (np.asarray(camera.R) + uu.reshape(-1, 1) * np.asarray(camera.U)
-              + vv.reshape(-1, 1) * np.asarray(camera.V))
-    if camera.perspective:
-        eye = np.broadcast_to(np.asarray(camera.E, float), points.shape)
-        d = points - eye
-    else:
-        eye, d = points, np.broadcast_to(np.asarray(camera.D, float), points.shape)
-    oc = eye - centre  # |eye + t d - centre| = radius
-    a, b, c = np.sum(d * d, 1), np.sum(oc * d, 1), np.sum(oc * oc, 1) - radius**2
-    disc = b * b - a * c
-    root = np.sqrt(np.maximum(disc, 0))
-    t0, t1 = np.maximum((-b - root) / a, 0.0), (-b + root) / a
-    hit = (disc > 0) & (t1 > t0)
-    return eye[hit] + t0[hit, None] * d[hit], (t1[hit] - t0[hit])[:, None] * d[hit]
+    """The pixel-centre rays of a size x size view, as chords of the clip sphere (t in (0, 1]);
+    pixels whose ray misses the sphere are left out, as a render leaves them."""
+    from .accuracy import chords, pixel_rays
+
+    _, centre, radius = scene.camera(size, size)
+    origins, directions, _ = chords(*pixel_rays(scene, size), centre, radius)
+    return origins, directions
 
 
 def solver_operations(scene, solver: str, precision: str, device=None,

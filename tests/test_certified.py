@@ -1,4 +1,4 @@
-"""Scene.intersect against certified ground truth (tests/certify.py): every solver that handles the
+"""Scene.intersect against certified ground truth (algcl/certify.py): every solver that handles the
 degree, in double and float precision, on a sphere, a torus and Steiner's surface; and the harness.
 
 The truth is exact: rays as the dyadic rationals their floats are, P(o + t d) with rational
