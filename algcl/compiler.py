@@ -27,6 +27,7 @@ import hashlib
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -366,7 +367,7 @@ class _TreeCode:
     equal expressions, which are named once (value numbering: the tree form's CSE)."""
 
     def __init__(self, source: SurfaceSource, degree: int, coordinates: dict[str, list[sympy.Expr]],
-                 constant, reciprocals: dict):
+                 constant: Callable[[Node], sympy.Expr], reciprocals: dict):
         self.source, self.degree, self.coordinates = source, degree, coordinates
         self.constant = constant  # a subtree without coordinates -> its exact value (sympy)
         self.reciprocals = reciprocals  # the key of x / (parameters, constants) -> the scalar 1/(...)
