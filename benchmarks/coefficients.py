@@ -120,7 +120,7 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     ops: dict[str, list[int]] = {f: [] for f in FORMS}
     per_ray: dict[str, list[float]] = {f: [] for f in FORMS}
-    accuracy_rows = []
+    accuracy_rows, lanes = [], set()
     for name in args.surfaces:
         scenes = {form: load(name, form) for form in FORMS}
         auto = load(name).surface.coefficient_forms[0]
@@ -136,6 +136,7 @@ def main() -> None:
             for f in FORMS:
                 kernel_s = min(kernels[f].seconds() for _ in range(3))  # short: the least disturbed
                 img = scenes[f].render(args.size, args.size, precision="double", device=args.device)
+                lanes.add(img.metadata.get("lanes", "1"))
                 if run:
                     coefficient_s[f].append(kernel_s)
                     render_s[f].append(float(img.metadata["render_seconds"]))
@@ -151,6 +152,7 @@ def main() -> None:
               f"{rate['tree'] / rate['expanded']:.2f} |", flush=True)
         if args.rays:
             accuracy_rows += accuracy(scenes, name, args.rays, args.device)
+    print(f"# render packets: {', '.join(sorted(lanes))} rays a work-item")
     if ops["tree"]:
         ratios = [(t / n) / (e / m) for t, n, e, m in zip(per_ray["tree"], ops["tree"], per_ray["expanded"],
                                                            ops["expanded"])]
