@@ -10,7 +10,7 @@ forms alternating inside each round (a noisy, shared machine):
 
 * ops: arithmetic operations per ray of the emitted ``part0_coefficients`` (the compiler's count).
 * coefficients: the trace kernel ``coefficients`` alone (a_k of every ray, stored) on the rays a
-  render solves (`solvers.clipped_camera_rays`), by OpenCL event profiling (the best of 3 launches
+  render solves (`algcl.bench.clipped_camera_rays`), by OpenCL event profiling (the best of 3 launches
   a round, the median over rounds); ns a ray, and per
   surface the ratio of the two forms' ns per operation, whose median is the cost model's weight
   (`compiler.TREE_OP_WEIGHT`).
@@ -31,10 +31,9 @@ import zlib
 from fractions import Fraction
 
 import numpy as np
-from solvers import clipped_camera_rays
 
 from algcl import certify
-from algcl.bench import run_header
+from algcl.bench import clipped_camera_rays, run_header
 from algcl.compiler import TREE_OP_WEIGHT
 from algcl.device import context_for
 from algcl.kernel import build_program, program_source, solver_for
