@@ -277,7 +277,7 @@ def _compile(args) -> None:
 
 def _coefficient_forms(s) -> str:
     """Which coefficient form the compiler emitted, why, and both forms' operation counts."""
-    from .compiler import TREE_OP_WEIGHT
+    from .compiler import TREE_MARGIN, TREE_OP_WEIGHT
 
     expanded = s.counts["expanded"]["after"]
     if "tree" not in s.counts:
@@ -286,7 +286,7 @@ def _coefficient_forms(s) -> str:
     tree = s.counts["tree"]["after"]
     form = s.coefficient_forms[0]
     why = (f"asked for with --coefficients {s.coefficients}" if s.coefficients != "auto" else
-           f"auto: {TREE_OP_WEIGHT:g} x tree {'<' if form == 'tree' else '>='} expanded")
+           f"auto: {TREE_MARGIN:g} x {TREE_OP_WEIGHT:g} x tree {'<' if form == 'tree' else '>='} expanded")
     return f"coefficient form: {form} ({why}); operations: expanded {expanded} after CSE, tree {tree}"
 
 

@@ -12,8 +12,8 @@ algebra stays exact over the rationals.
 The coefficients come in one of two forms (``compile_surface(..., coefficients=...)``): "expanded",
 the paper's, above; or "tree", the alternative the paper believed slower but never built: C that
 evaluates the equation's own expression tree on polynomials in t for each ray (`_TreeCode`), so that
-products such as Barth's stay factored. "auto" picks the cheaper by a measured cost model
-(`TREE_OP_WEIGHT`; docs/performance.md).
+products such as Barth's stay factored. "auto" picks the tree where a measured cost model says it
+is clearly cheaper (`TREE_OP_WEIGHT`, `TREE_MARGIN`; docs/performance.md).
 
 >>> from algcl.parse import parse_source
 >>> surface = compile_surface(parse_source("x^2 + y^2 + z^2 - 1"))
@@ -52,6 +52,10 @@ COEFFICIENT_FORMS = ("auto", "expanded", "tree")
 # two runs): a tree operation is no dearer, and the expanded form's long blocks of temporaries cost
 # more per operation (Endrass's: 3x). docs/performance.md has the figures.
 TREE_OP_WEIGHT = 0.8
+# ... and only by a margin: where the two are within it (the quartics, the cusp) their renders
+# measured the same speed, and the expanded form keeps the float figures of the certified suite
+# (Steiner's random rays: 99.75% agreement in float against 99.45% with the tree).
+TREE_MARGIN = 1.5
 
 
 @dataclass
@@ -479,8 +483,8 @@ def _text(node: Node, outer: int = 0) -> str:
 
 
 def _structure_key(source: SurfaceSource, coefficients: str) -> str:
-    text = json.dumps([VERSION, coefficients, TREE_OP_WEIGHT, source.variables, list(source.params),
-                       repr(_key(source.equation))])
+    text = json.dumps([VERSION, coefficients, TREE_OP_WEIGHT, TREE_MARGIN, source.variables,
+                       list(source.params),                       repr(_key(source.equation))])
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -490,7 +494,7 @@ def compile_surface(source: SurfaceSource, coefficients: str = "auto") -> Compil
     *coefficients* is the form of the ray coefficients: "expanded" (P(o + t d) expanded exactly and
     CSE'd, as in the paper), "tree" (the equation's own tree evaluated on polynomials in t per ray;
     only where P is irreducible and square-free up to a rational constant, other surfaces keep the
-    expanded form) or "auto" (the cheaper by the cost model, `TREE_OP_WEIGHT`).
+    expanded form) or "auto" (the tree where the cost model says it is clearly cheaper).
 
     >>> from algcl.parse import parse_source
     >>> compile_surface(parse_source("x*y*z - 1")).degree
@@ -621,7 +625,8 @@ def _compile(source: SurfaceSource, coefficients: str) -> CompiledSurface:
                              lambda node: _ring_expr(sp.value(node), ssyms), reciprocals)
             tree_code = tree.coefficients(tree_scale)
             counts["tree"] = {"before": tree.unshared, "after": tree.operations}
-            if coefficients == "tree" or (coefficients == "auto" and TREE_OP_WEIGHT * tree.operations < ca):
+            cheaper = TREE_MARGIN * TREE_OP_WEIGHT * tree.operations < ca
+            if coefficients == "tree" or (coefficients == "auto" and cheaper):
                 form, how = "tree", ("P's own expression tree on polynomials in t (vN_k: coefficient k "
                                      "of the subexpression vN)")
                 coeff_code, cb, ca = tree_code, tree.unshared, tree.operations
