@@ -18,26 +18,39 @@ typedef float real;
 /* What a solver returns when the polynomial has no root in (0, 1]. */
 #define NO_ROOT ((real)2)
 
-/* p(s) = sum a[k] s^k by Horner's rule. */
-real horner(const real *a, int degree, real s)
-{
-    real v = a[degree];
-    for (int k = degree - 1; k >= 0; --k)
-        v = v * s + a[k];
-    return v;
+/* Horner's rule and the rounding test, written once for a value type T (its mask type MASK, names
+ * ending in SUFFIX): for real here, for the lane types in lanes.cl. */
+#define POLYNOMIAL_HELPERS(T, MASK, SUFFIX)                                                         \
+/* p(s) = sum a[k] s^k by Horner's rule. */                                                         \
+T horner##SUFFIX(const T *a, int degree, T s)                                                       \
+{                                                                                                   \
+    T v = a[degree];                                                                                \
+    for (int k = degree - 1; k >= 0; --k)                                                           \
+        v = v * s + a[k];                                                                           \
+    return v;                                                                                       \
+}                                                                                                   \
+                                                                                                    \
+/* p(s) and p'(s) together. */                                                                      \
+T horner_with_derivative##SUFFIX(const T *a, int degree, T s, T *dp)                                \
+{                                                                                                   \
+    T v = a[degree], dv = 0;                                                                        \
+    for (int k = degree - 1; k >= 0; --k) {                                                         \
+        dv = dv * s + v;                                                                            \
+        v = v * s + a[k];                                                                           \
+    }                                                                                               \
+    *dp = dv;                                                                                       \
+    return v;                                                                                       \
+}                                                                                                   \
+                                                                                                    \
+/* Whether p(s) is zero as far as rounding in p's coefficients can tell. */                         \
+MASK zero_within_rounding##SUFFIX(const T *a, int degree, T s)                                      \
+{                                                                                                   \
+    T size = 0, power = 1;                                                                          \
+    for (int k = 0; k <= degree; ++k, power *= s) size += fabs(a[k]) * power;                       \
+    return fabs(horner##SUFFIX(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;                      \
 }
 
-/* p(s) and p'(s) together. */
-real horner_with_derivative(const real *a, int degree, real s, real *dp)
-{
-    real v = a[degree], dv = 0;
-    for (int k = degree - 1; k >= 0; --k) {
-        dv = dv * s + v;
-        v = v * s + a[k];
-    }
-    *dp = dv;
-    return v;
-}
+POLYNOMIAL_HELPERS(real, bool, )
 
 /* Sign changes along c[0..n], zeros skipped: Descartes' rule bounds the roots by this count. */
 int sign_variations(const real *c, int n)
@@ -53,13 +66,6 @@ int sign_variations(const real *c, int n)
     return count;
 }
 
-/* Whether p(s) is zero as far as rounding in p's coefficients can tell. */
-bool zero_within_rounding(const real *a, int degree, real s)
-{
-    real size = 0, power = 1;
-    for (int k = 0; k <= degree; ++k, power *= s) size += fabs(a[k]) * power;
-    return fabs(horner(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;
-}
 
 /* The root of p in (lo, hi), given p(lo) = flo and p(hi) = fhi of opposite signs: Illinois
  * regula falsi (the paper found regula falsi faster than bisection inside an isolating interval;

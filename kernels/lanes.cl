@@ -74,37 +74,9 @@
 #define MASK_TRUE ((maskW)-1)
 #define MASK_FALSE ((maskW)0)
 
-/* The scalar helpers of common.cl on lanes (at LANES 1 they compute exactly what those do; the
- * scalar ones stay for the solvers that are not lane-generic). */
-
-/* p(s) = sum a[k] s^k by Horner's rule. */
-realW horner_lanes(const realW *a, int degree, realW s)
-{
-    realW v = a[degree];
-    for (int k = degree - 1; k >= 0; --k)
-        v = v * s + a[k];
-    return v;
-}
-
-/* p(s) and p'(s) together. */
-realW horner_with_derivative_lanes(const realW *a, int degree, realW s, realW *dp)
-{
-    realW v = a[degree], dv = 0;
-    for (int k = degree - 1; k >= 0; --k) {
-        dv = dv * s + v;
-        v = v * s + a[k];
-    }
-    *dp = dv;
-    return v;
-}
-
-/* Whether p(s) is zero as far as rounding in p's coefficients can tell (as zero_within_rounding). */
-maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
-{
-    realW size = 0, power = 1;
-    for (int k = 0; k <= degree; ++k, power *= s) size += fabs(a[k]) * power;
-    return fabs(horner_lanes(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;
-}
+/* The polynomial helpers of common.cl on lanes: horner_lanes, horner_with_derivative_lanes and
+ * zero_within_rounding_lanes (the scalar ones stay for the solvers that are not lane-generic). */
+POLYNOMIAL_HELPERS(realW, maskW, _lanes)
 
 /* Rays stored one after another, `stride` values each: value p[0] of rays first .. first + LANES - 1,
  * one per lane ... */
