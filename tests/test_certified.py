@@ -333,7 +333,8 @@ def test_steiner_triple_point(name, solver):
 def test_steiner_double_lines(name, solver):
     """300 rays through points of the double lines on the axes (t = 2, multiplicity 2 where first,
     145 rays): the same bar as tangent rays, found within 1e-6 on >= 99% of those. Measured: 100%
-    for all but closed, 99.3% (one ray is off by 1.5e-6: rounding split its root into a pair)."""
+    for every solver, max error 4e-7 to 9e-7 (before the hidden-double-root search and the closed
+    forms' check: 61-77% for closed, descartes, descartes-fixed and bernstein)."""
     c = compare("double lines", name, solver, "double")
     at_point = c.true_t == rays("double lines", name).known_root
     assert at_point.sum() > 100 and (c.multiplicity[at_point] == 2).all()
