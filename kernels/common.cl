@@ -18,20 +18,16 @@ typedef float real;
 /* What a solver returns when the polynomial has no root in (0, 1]. */
 #define NO_ROOT ((real)2)
 
-/* Horner's rule and the rounding test, written once for a value type T (its mask type MASK, names
- * ending in SUFFIX): for real here, for the lane types in lanes.cl. */
-#define POLYNOMIAL_HELPERS(T, MASK, SUFFIX)                                                         \
-/* p(s) = sum a[k] s^k by Horner's rule. */                                                         \
-T horner##SUFFIX(const T *a, int degree, T s)                                                       \
+/* The bodies of Horner's rule and of the rounding test, written once for a value type T: for real
+ * here, for the lane types in lanes.cl (`horner` names the Horner function of the same type). */
+#define HORNER(T)                                                                                   \
 {                                                                                                   \
     T v = a[degree];                                                                                \
     for (int k = degree - 1; k >= 0; --k)                                                           \
         v = v * s + a[k];                                                                           \
     return v;                                                                                       \
-}                                                                                                   \
-                                                                                                    \
-/* p(s) and p'(s) together. */                                                                      \
-T horner_with_derivative##SUFFIX(const T *a, int degree, T s, T *dp)                                \
+}
+#define HORNER_WITH_DERIVATIVE(T)                                                                   \
 {                                                                                                   \
     T v = a[degree], dv = 0;                                                                        \
     for (int k = degree - 1; k >= 0; --k) {                                                         \
@@ -40,17 +36,22 @@ T horner_with_derivative##SUFFIX(const T *a, int degree, T s, T *dp)            
     }                                                                                               \
     *dp = dv;                                                                                       \
     return v;                                                                                       \
-}                                                                                                   \
-                                                                                                    \
-/* Whether p(s) is zero as far as rounding in p's coefficients can tell. */                         \
-MASK zero_within_rounding##SUFFIX(const T *a, int degree, T s)                                      \
+}
+#define ZERO_WITHIN_ROUNDING(T, horner)                                                             \
 {                                                                                                   \
     T size = 0, power = 1;                                                                          \
     for (int k = 0; k <= degree; ++k, power *= s) size += fabs(a[k]) * power;                       \
-    return fabs(horner##SUFFIX(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;                      \
+    return fabs(horner(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;                              \
 }
 
-POLYNOMIAL_HELPERS(real, bool, )
+/* p(s) = sum a[k] s^k by Horner's rule. */
+real horner(const real *a, int degree, real s) HORNER(real)
+
+/* p(s) and p'(s) together. */
+real horner_with_derivative(const real *a, int degree, real s, real *dp) HORNER_WITH_DERIVATIVE(real)
+
+/* Whether p(s) is zero as far as rounding in p's coefficients can tell. */
+bool zero_within_rounding(const real *a, int degree, real s) ZERO_WITHIN_ROUNDING(real, horner)
 
 /* Sign changes along c[0..n], zeros skipped: Descartes' rule bounds the roots by this count. */
 int sign_variations(const real *c, int n)

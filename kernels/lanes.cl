@@ -74,9 +74,15 @@
 #define MASK_TRUE ((maskW)-1)
 #define MASK_FALSE ((maskW)0)
 
-/* The polynomial helpers of common.cl on lanes: horner_lanes, horner_with_derivative_lanes and
- * zero_within_rounding_lanes (the scalar ones stay for the solvers that are not lane-generic). */
-POLYNOMIAL_HELPERS(realW, maskW, _lanes)
+/* common.cl's polynomial helpers on lanes (the scalar ones stay for the solvers that are not
+ * lane-generic). */
+realW horner_lanes(const realW *a, int degree, realW s) HORNER(realW)
+
+realW horner_with_derivative_lanes(const realW *a, int degree, realW s, realW *dp)
+    HORNER_WITH_DERIVATIVE(realW)
+
+maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
+    ZERO_WITHIN_ROUNDING(realW, horner_lanes)
 
 /* Rays stored one after another, `stride` values each: value p[0] of rays first .. first + LANES - 1,
  * one per lane ... */
