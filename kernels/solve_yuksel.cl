@@ -216,7 +216,8 @@ realW first_root(const realW *a, real tol)
             /* The interval (left, x]: up to the point handed up, or to s = 1 in the last slot. */
             const int last = DEG - 1 - level;
             const realW x = slot == last ? (realW)1 : point;
-            const maskW here = (level == 0 ? searching : split[level]) && x <= 1 && slot <= last;
+            /* (A lane with p's root needs no more critical points.) */
+            const maskW here = searching && (level == 0 || split[level]) && x <= 1 && slot <= last;
             point = NO_ROOT;
             if (!ANY(here)) continue;
             const realW *c = chain + LEVEL_START(level);
