@@ -90,7 +90,7 @@ def test_a_failed_build_saves_the_source(monkeypatch):
     import algcl.scene as scene_module
 
     monkeypatch.setattr(scene_module, "program_source",
-                        lambda *a: broken(*a).replace("real horner(", "real horner( syntax error"))
+                        lambda *a, **k: broken(*a, **k) + "\nthis is a syntax error;\n")
     with pytest.raises(AlgclError, match="the OpenCL build failed; the source is saved at (\\S+)") as info:
         scene.render(8, 8)
     path = re.search(r"saved at (\S+)", str(info.value)).group(1)
