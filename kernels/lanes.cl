@@ -21,6 +21,7 @@
 #if LANES == 1
 #define realW real
 #define intW int
+#define exponentW int /* what ilogb() gives and ldexp() takes */
 #define maskW bool
 #define SELECT(a, b, m) ((m) ? (b) : (a)) /* b where m, else a */
 #define ANY(m) (m)
@@ -43,6 +44,7 @@
 #define lane_int int
 #define TO_REALW(v) VECTOR(convert_float, LANES)(v)
 #endif
+#define exponentW VECTOR(int, LANES)
 #define maskW intW
 /* Not select(), any() and all(): PoCL's are library calls (select 3 ns a double4 call, the
  * conditional operator on vectors is one blend instruction); OR-ing halves is a few instructions. */
@@ -83,6 +85,66 @@ realW horner_with_derivative_lanes(const realW *a, int degree, realW s, realW *d
 
 maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
     ZERO_WITHIN_ROUNDING(realW, horner_lanes)
+
+/* Sign changes along c[0..n] per lane, zeros skipped (as common.cl's sign_variations). */
+intW sign_variations_lanes(const realW *c, int n)
+{
+    intW count = 0;
+    realW last = 0;
+    for (int k = 0; k <= n; ++k) {
+        const maskW nonzero = c[k] != 0;
+        count = SELECT(count, count + 1, nonzero && last != 0 && (c[k] < 0) != (last < 0));
+        last = SELECT(last, c[k], nonzero);
+    }
+    return count;
+}
+
+/* In the lanes of `todo`: common.cl's illinois_root (Illinois regula falsi in (lo, hi), p(lo) = flo
+ * and p(hi) = fhi of opposite signs), every lane stepping at once. */
+realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW flo, realW fhi, realW tol,
+                          maskW todo)
+{
+    intW side = 0;
+    realW exact = 0;
+    maskW running = todo && hi - lo > tol, found = MASK_FALSE;
+    for (int it = 0; it < 100 && ANY(running); ++it) {
+        realW s = (lo * fhi - hi * flo) / (fhi - flo);
+        s = SELECT((real)0.5 * (lo + hi), s, s > lo && s < hi);
+        const realW fs = horner_lanes(a, degree, s);
+        const maskW zero = running && fs == 0;
+        exact = SELECT(exact, s, zero);
+        found = found || zero;
+        running = running && !zero;
+        const maskW same = (fs < 0) == (flo < 0), left = running && same, right = running && !same;
+        lo = SELECT(lo, s, left);
+        flo = SELECT(flo, fs, left);
+        fhi = SELECT(fhi, fhi * (real)0.5, left && side == -1);
+        hi = SELECT(hi, s, right);
+        fhi = SELECT(fhi, fs, right);
+        flo = SELECT(flo, flo * (real)0.5, right && side == 1);
+        side = SELECT(SELECT(side, (intW)-1, left), (intW)1, right);
+        running = running && hi - lo > tol;
+    }
+    return SELECT((real)0.5 * (lo + hi), exact, found);
+}
+
+/* In the lanes of `todo`: common.cl's hidden_double_root (a double root of p in [lo, hi] that
+ * rounding hid from Descartes' rule), or NO_ROOT. */
+realW hidden_double_root_lanes(const realW *a, int degree, realW lo, realW hi, real tol, maskW todo)
+{
+    realW da[MAXDEG];
+    for (int k = 0; k < degree; ++k) da[k] = (k + 1) * a[k + 1];
+    const realW flo = horner_lanes(da, degree - 1, lo), fhi = horner_lanes(da, degree - 1, hi);
+    const maskW search = todo && !(hi - lo > HIDDEN_ROOT_SPAN) && degree >= 2 && flo != 0 && fhi != 0
+                         && (flo < 0) != (fhi < 0);
+    if (!ANY(search)) return NO_ROOT;
+    realW d2;
+    const realW x = illinois_root_lanes(da, degree - 1, lo, hi, flo, fhi, (realW)tol, search);
+    horner_with_derivative_lanes(da, degree - 1, x, &d2);
+    const realW v = horner_lanes(a, degree, x);
+    const maskW near = fabs(v) <= (real)0.5 * fabs(d2) * (real)LOST_PAIR_WIDTH * (real)LOST_PAIR_WIDTH;
+    return SELECT((realW)NO_ROOT, x, search && near && zero_within_rounding_lanes(a, degree, x));
+}
 
 /* Rays stored one after another, `stride` values each: value p[0] of rays first .. first + LANES - 1,
  * one per lane ... */

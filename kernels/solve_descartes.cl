@@ -1,4 +1,4 @@
-// algcl solver: max degree 24
+// algcl solver: max degree 24; lanes
 /* The paper's root finder: Collins-Uspensky (Vincent-Collins-Akritas) isolation by Descartes' rule
  * of signs, leftmost interval first, then Illinois regula falsi inside the isolating interval.
  *
@@ -6,10 +6,15 @@
  * coefficients, then a Taylor shift by 1, additions only); sign variations of b bound the roots of q
  * in (0, 1) and equal them when 0 or 1. Halves: qL(s) = q(s/2) (a scaling by powers of two) and
  * qR(s) = qL(s + 1) (a Taylor shift). Right halves wait on a small fixed stack.
+ *
+ * Lane-synchronous (kernels/lanes.cl): every lane takes one step of its own search at once (the
+ * Descartes transform of its interval, then an answer, a bisection or a pop), each with its own
+ * polynomial, interval and stack, until the packet's last lane has its answer. The stacks are the
+ * one place lanes index by their own count: a push or a pop copies lane by lane.
  */
 
 /* p(x) <- p(x + 1) in place: n(n+1)/2 additions (Taylor shift by 1). */
-void taylor_shift1(real *c)
+void taylor_shift1(realW *c)
 {
     for (int i = 0; i < DEG; ++i)
         for (int j = DEG - 1; j >= i; --j)
@@ -17,26 +22,24 @@ void taylor_shift1(real *c)
 }
 
 /* Sign variations of the Descartes transform of q on (0, 1). */
-int descartes_variations(const real *q)
+intW descartes_variations(const realW *q)
 {
-    real b[DEG + 1];
+    realW b[DEG + 1];
     for (int k = 0; k <= DEG; ++k)
         b[k] = q[DEG - k];
     taylor_shift1(b);
-    return sign_variations(b, DEG);
+    return sign_variations_lanes(b, DEG);
 }
 
 /* Scale q by a power of two so its largest coefficient is near 1 (exact: no rounding). */
-void normalize_by_power_of_two(real *q)
+void normalize_by_power_of_two(realW *q)
 {
-    real big = 0;
+    realW big = 0;
     for (int k = 0; k <= DEG; ++k)
         big = fmax(big, fabs(q[k]));
-    if (big > 0) {
-        int e = ilogb(big);
-        for (int k = 0; k <= DEG; ++k)
-            q[k] = ldexp(q[k], -e);
-    }
+    const exponentW e = ilogb(SELECT((realW)1, big, big > 0)); /* a zero q stays as it is */
+    for (int k = 0; k <= DEG; ++k)
+        q[k] = ldexp(q[k], -e);
 }
 
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
@@ -44,50 +47,82 @@ void normalize_by_power_of_two(real *q)
  * a double root from Descartes' rule (a complex pair a hair off the axis, or two real roots too close
  * for the shifted coefficients): a half of a split interval without sign variations is searched for
  * one (hidden_double_root in common.cl). */
-real first_root(const real *a, real tol)
+realW first_root(const realW *a, real tol)
 {
-    real q[DEG + 1], stack[MAXDEPTH][DEG + 1];
-    ulong stack_pos[MAXDEPTH];
-    int stack_level[MAXDEPTH], top = 0;
+    /* Per lane: q on the interval [pos, pos + 1] * width, width = 2^-level, and the right halves
+     * still to search. */
+    realW q[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_pos[MAXDEPTH], stack_width[MAXDEPTH];
+    intW stack_level[MAXDEPTH], top = 0, level = 0;
+    realW pos = 0, width = 1;
     int max_level = 0;
     while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
 
     for (int k = 0; k <= DEG; ++k) q[k] = a[k];
     normalize_by_power_of_two(q);
-    if (horner(q, DEG, 1) == 0 && q[0] != 0 && descartes_variations(q) == 0) return 1;
-    int level = 0;
-    ulong pos = 0; /* this interval is [pos, pos + 1] * 2^-level */
-    for (;;) {
-        real width = ldexp((real)1, -level);
-        if (pos > 0 && q[0] == 0) /* a root exactly where the interval starts */
-            return (real)pos * width;
-        int v = descartes_variations(q);
-        if (v == 0 && level > 0) { /* a half of an interval that held roots: was one hidden? */
-            real s = hidden_double_root(a, DEG, (real)pos * width, (real)(pos + 1) * width, tol);
-            if (s != NO_ROOT) return s;
+    const maskW at_one = horner_lanes(q, DEG, 1) == 0 && q[0] != 0 && descartes_variations(q) == 0;
+    realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
+    maskW active = !at_one; /* lanes without their answer */
+    while (ANY(active)) {
+        /* A root exactly where the interval starts. */
+        const maskW at_start = active && pos > 0 && q[0] == 0;
+        result = SELECT(result, pos * width, at_start);
+        active = active && !at_start;
+        const intW v = descartes_variations(q);
+        /* A half of an interval that held roots: was one hidden? */
+        const maskW empty_half = active && v == 0 && level > 0;
+        if (ANY(empty_half)) {
+            const realW s = hidden_double_root_lanes(a, DEG, pos * width, (pos + 1) * width, tol, empty_half);
+            const maskW hidden = empty_half && s != NO_ROOT;
+            result = SELECT(result, s, hidden);
+            active = active && !hidden;
         }
-        if (v == 1)
-            return ((real)pos + illinois_root(q, DEG, 0, 1, q[0], horner(q, DEG, 1), tol / width)) * width;
-        if (v > 1 && level >= max_level)
-            return ((real)pos + (real)0.5) * width;
-        if (v > 1) {
-            /* Bisect: continue in the left half, keep the right half for later. */
-            real scale = 1;
-            for (int k = 0; k <= DEG; ++k, scale *= (real)0.5) q[k] *= scale;
-            normalize_by_power_of_two(q);
-            for (int k = 0; k <= DEG; ++k) stack[top][k] = q[k];
-            taylor_shift1(stack[top]);
-            stack_pos[top] = 2 * pos + 1;
-            stack_level[top] = level + 1;
-            ++top;
-            pos *= 2;
-            ++level;
-            continue;
+        const maskW isolated = active && v == 1;
+        if (ANY(isolated)) {
+            const realW s = illinois_root_lanes(q, DEG, (realW)0, (realW)1, q[0], horner_lanes(q, DEG, 1),
+                                                tol / width, isolated);
+            result = SELECT(result, (pos + s) * width, isolated);
+            active = active && !isolated;
         }
-        if (top == 0) return NO_ROOT;
-        --top;
-        for (int k = 0; k <= DEG; ++k) q[k] = stack[top][k];
-        pos = stack_pos[top];
-        level = stack_level[top];
+        const maskW cluster = active && v > 1 && level >= max_level;
+        result = SELECT(result, (pos + (real)0.5) * width, cluster);
+        active = active && !cluster;
+        /* Bisect: continue in the left half, keep the right half for later. */
+        const maskW bisect = active && v > 1;
+        if (ANY(bisect)) {
+            realW left[DEG + 1], right[DEG + 1], scale = 1;
+            for (int k = 0; k <= DEG; ++k, scale *= (real)0.5) left[k] = q[k] * scale;
+            normalize_by_power_of_two(left);
+            for (int k = 0; k <= DEG; ++k) right[k] = left[k];
+            taylor_shift1(right);
+            for (int i = 0; i < LANES; ++i) {
+                if (!LANE_INT(bisect, i)) continue;
+                const int t = LANE_INT(top, i);
+                for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
+                LANE(stack_pos[t], i) = 2 * LANE(pos, i) + 1;
+                LANE(stack_width[t], i) = (real)0.5 * LANE(width, i);
+                LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
+            }
+            for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], bisect);
+            top = SELECT(top, top + 1, bisect);
+            pos = SELECT(pos, 2 * pos, bisect);
+            width = SELECT(width, (real)0.5 * width, bisect);
+            level = SELECT(level, level + 1, bisect);
+        }
+        /* No root here: the next right half, or none left. */
+        const maskW next = active && !bisect;
+        active = active && !(next && top == 0);
+        const maskW pop = next && top > 0;
+        if (ANY(pop)) {
+            top = SELECT(top, top - 1, pop);
+            for (int i = 0; i < LANES; ++i) {
+                if (!LANE_INT(pop, i)) continue;
+                const int t = LANE_INT(top, i);
+                for (int k = 0; k <= DEG; ++k) LANE(q[k], i) = LANE(stack[t][k], i);
+                LANE(pos, i) = LANE(stack_pos[t], i);
+                LANE(width, i) = LANE(stack_width[t], i);
+                LANE_INT(level, i) = LANE_INT(stack_level[t], i);
+            }
+        }
     }
+    return result;
 }
