@@ -81,12 +81,12 @@ def solver_for(solver: str | None, degree: int, lanes: int = 1) -> str:
         # From the certified suite and benchmarks/solvers.py (docs/solvers.md): the quadratic formula
         # is exact enough; Yuksel's derivative chain is as fast as the closed forms at degree 3-4
         # and keeps double roots (Steiner's double lines: 100% against 61%); above, the paper's
-        # isolator is the fastest that passes every bar. In packets the chain is lane-synchronous
-        # and the isolators run lane by lane: the chain is the faster up to degree 16 there
-        # (benchmarks/packets.py, docs/performance.md).
+        # isolator is the fastest that passes every bar. In packets (both lane-synchronous) the chain
+        # is the faster up to the sextic, the isolator from the octic on in float and at degree 16
+        # in double (benchmarks/packets.py, docs/performance.md).
         if degree <= 2:
             return "closed"
-        return "yuksel" if degree <= (16 if lanes > 1 else 4) else "descartes"
+        return "yuksel" if degree <= (6 if lanes > 1 else 4) else "descartes"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")
     if degree > SOLVERS[solver]:
