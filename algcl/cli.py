@@ -256,11 +256,10 @@ def _compile(args) -> None:
 
     scene = load(args.surface, args.coefficients)
     s = scene.surface
-    precision = args.precision or "double"
-    lanes = lanes_for(context_for(args.device), precision)  # as a plain render on this device
-    solver = solver_for(args.solver, s.max_part_degree, lanes)
-    if args.kernel:
-        print(program_source(s, solver, precision, lanes=lanes))
+    solver = solver_for(args.solver, s.max_part_degree)
+    if args.kernel:  # as a plain render builds it on this device: in packets where it has vectors
+        precision = args.precision or "double"
+        print(program_source(s, solver, precision, lanes=lanes_for(context_for(args.device), precision)))
     else:
         print(s.code)
     print(f"/* {scene.source.filename}: degree {s.degree} in {s.dimension} coordinates "

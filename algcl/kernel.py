@@ -74,19 +74,15 @@ def lanes_for(context, precision: str) -> int:
     return max((w for w in TILES if w <= width), default=1)
 
 
-def solver_for(solver: str | None, degree: int, lanes: int = 1) -> str:
-    """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree, in a
-    program tracing *lanes* rays per work-item."""
+def solver_for(solver: str | None, degree: int) -> str:
+    """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree."""
     if solver in (None, "auto"):
         # From the certified suite and benchmarks/solvers.py (docs/solvers.md): the quadratic formula
         # is exact enough; Yuksel's derivative chain is as fast as the closed forms at degree 3-4
         # and keeps double roots (Steiner's double lines: 100% against 61%); above, the paper's
-        # isolator is the fastest that passes every bar. In packets (both lane-synchronous) the chain
-        # is the faster up to the sextic, the isolator from the octic on in float and at degree 16
-        # in double (benchmarks/packets.py, docs/performance.md).
-        if degree <= 2:
-            return "closed"
-        return "yuksel" if degree <= (6 if lanes > 1 else 4) else "descartes"
+        # isolator is the fastest that passes every bar. In packets, where both are lane-synchronous,
+        # neither is the faster everywhere (benchmarks/packets.py), so the choice is the same.
+        return "closed" if degree <= 2 else "yuksel" if degree <= 4 else "descartes"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")
     if degree > SOLVERS[solver]:
@@ -246,7 +242,7 @@ def program_source(surface: CompiledSurface, solver: str, precision: str,
     effects = effects or Effects()
     if lanes not in TILES or (lanes > 1 and not effects.packets):
         raise AlgclError(f"cannot trace {lanes} rays per work-item with effects: {effects.describe()}")
-    solver = solver_for(solver, surface.max_part_degree, lanes)
+    solver = solver_for(solver, surface.max_part_degree)
     packets = f"; {lanes} rays per work-item" if lanes > 1 else ""
     header = f"/* algcl: {solver} solver, {precision} precision{packets}; effects: {effects.describe()} */\n"
     if precision == "double":
