@@ -29,6 +29,8 @@
 #define LANE(v, i) (v) /* lane i of a realW, an lvalue */
 #define LANE_INT(v, i) (v)
 #define TO_REALW(v) ((real)(v))
+#define uintW uint
+#define TO_UINTW(v) ((uint)(v))
 #define LANE_INDEX 0
 #else
 #define VECTOR_(type, n) type##n
@@ -45,6 +47,8 @@
 #define TO_REALW(v) VECTOR(convert_float, LANES)(v)
 #endif
 #define exponentW VECTOR(int, LANES)
+#define uintW VECTOR(uint, LANES)
+#define TO_UINTW(v) VECTOR(convert_uint, LANES)(v)
 #define maskW intW
 /* Not select(), any() and all(): PoCL's are library calls (select 3 ns a double4 call, the
  * conditional operator on vectors is one blend instruction); OR-ing halves is a few instructions. */

@@ -2,8 +2,8 @@
  * and shaded. One work-item per tile of TILE_X x TILE_Y pixels, a ray packet of LANES rays
  * (kernels/lanes.cl; a tile of one pixel in a scalar program); the host launches a band of rows at
  * a time. Normals are written in the coordinates of the flat's basis B (shade.cl). Effects with
- * rays that start on the surface, samples and curves exist in LANES 1 programs only
- * (algcl/render.py: Effects.packets), so their blocks below see scalars.
+ * rays that start on the surface and curves exist in LANES 1 programs only (algcl/render.py:
+ * Effects.packets), so their blocks below see scalars.
  *
  * The program holds only what its scene asks for: the `#if SWITCH` blocks here and in the other
  * render pieces are resolved by algcl/kernel.py before the build, and the effect files (layers.cl,
@@ -86,40 +86,38 @@ void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, real
 
 #if SUPERSAMPLE
 /* A number in [0, 1) from a pixel and a sample number: a fixed integer hash, so a render repeats. */
-real jitter(uint px, uint py, uint k)
+realW jitter(uintW px, uintW py, uint k)
 {
-    uint h = (px * 0x8da6b343u) ^ (py * 0xd8163841u) ^ (k * 0xcb1ab31fu);
+    uintW h = (px * 0x8da6b343u) ^ (py * 0xd8163841u) ^ (k * 0xcb1ab31fu);
     h ^= h >> 16;
     h *= 0x7feb352du;
     h ^= h >> 15;
     h *= 0x846ca68bu;
     h ^= h >> 16;
-    return (real)(h >> 8) * (real)(1.0 / 16777216); /* 24 bits: exact in float too */
+    return TO_REALW(h >> 8) * (real)(1.0 / 16777216); /* 24 bits: exact in float too */
 }
 
 /* AA x AA stratified samples: the pixel is cut into an AA x AA grid and each cell gets one ray at
  * a jittered place in it. Returns their mean colour and the fraction that hit (the pixel's
  * coverage); dist and nrm are the nearest hit's. */
-real supersample(const Scene *s, int px, int py, int width, int height, real *rgb, real *dist,
-                 real *nrm)
+realW supersample(const Scene *s, uintW px, uintW py, int width, int height, realW *rgb, realW *dist,
+                  realW *nrm)
 {
-    real hits = 0;
+    realW hits = 0;
     *dist = INFINITY;
-    for (int c = 0; c < 3; ++c) rgb[c] = 0;
+    for (int c = 0; c < 3; ++c) rgb[c] = nrm[c] = 0;
     for (int k = 0; k < AA * AA; ++k) {
-        const real fx = (k % AA + jitter(px, py, 2 * k)) / AA;
-        const real fy = (k / AA + jitter(px, py, 2 * k + 1)) / AA;
-        real c[3], t, n[3];
-        primary_ray(s, (2 * (px + fx)) / width - 1, 1 - (2 * (py + fy)) / height, c, &t, n);
+        const realW fx = (k % AA + jitter(px, py, 2 * k)) / AA;
+        const realW fy = (k / AA + jitter(px, py, 2 * k + 1)) / AA;
+        realW c[3], t, n[3];
+        const realW u = (2 * (TO_REALW(px) + fx)) / width - 1, v = 1 - (2 * (TO_REALW(py) + fy)) / height;
+        primary_ray(s, u, v, c, &t, n);
         for (int j = 0; j < 3; ++j) rgb[j] += c[j] / (AA * AA);
-        if (isfinite(t)) ++hits;
-        if (t < *dist) {
-            *dist = t;
-            for (int j = 0; j < 3; ++j) nrm[j] = n[j];
-        }
+        hits += SELECT((realW)0, (realW)1, isfinite(t));
+        const maskW nearer = t < *dist;
+        *dist = SELECT(*dist, t, nearer);
+        select3(nrm, n, nearer);
     }
-    if (!isfinite(*dist))
-        for (int j = 0; j < 3; ++j) nrm[j] = 0;
     return hits / (AA * AA);
 }
 #endif
@@ -136,7 +134,9 @@ __kernel void render(int width, int height, int row0, __global const real *camer
     const Scene s = {camera, prm, lights, material, planes, tol};
     realW rgb[3], dist, nrm[3];
 #if SUPERSAMPLE
-    const real coverage = supersample(&s, x0, row0 + y0, width, height, rgb, &dist, nrm);
+    const realW coverage = supersample(&s, TO_UINTW(x0 + LANE_INDEX % TILE_X),
+                                       TO_UINTW(row0 + y0 + LANE_INDEX / TILE_X), width, height, rgb,
+                                       &dist, nrm);
 #endif
 #if !SUPERSAMPLE
     const realW u = (2 * (x0 + TO_REALW(LANE_INDEX % TILE_X) + (real)0.5)) / width - 1;
