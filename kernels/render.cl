@@ -2,8 +2,8 @@
  * and shaded. One work-item per tile of TILE_X x TILE_Y pixels, a ray packet of LANES rays
  * (kernels/lanes.cl; a tile of one pixel in a scalar program); the host launches a band of rows at
  * a time. Normals are written in the coordinates of the flat's basis B (shade.cl). Effects with
- * rays that start on the surface and curves exist in LANES 1 programs only (algcl/render.py:
- * Effects.packets), so their blocks below see scalars.
+ * rays that start on the surface exist in LANES 1 programs only (algcl/render.py: Effects.packets),
+ * so their blocks below see scalars.
  *
  * The program holds only what its scene asks for: the `#if SWITCH` blocks here and in the other
  * render pieces are resolved by algcl/kernel.py before the build, and the effect files (layers.cl,

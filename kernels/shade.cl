@@ -1,6 +1,6 @@
 /* Shading a hit: Blinn-Phong under directional and point lights, optionally shadowed, with the
- * intersection curves drawn over it. Lane-generic (kernels/lanes.cl) but for shadows and curves,
- * which only LANES 1 programs hold. Shading happens in the 3-flat that the image's rays span (for
+ * intersection curves drawn over it. Lane-generic (kernels/lanes.cl) but for shadows, which only
+ * LANES 1 programs hold. Shading happens in the 3-flat that the image's rays span (for
  * 3 coordinates, the space itself): the gradient, view and light vectors are projected onto its
  * orthonormal basis B, so a slice of a hypersurface is lit like the 3-D surface it is.
  */
@@ -51,34 +51,34 @@ bool in_shadow(const Scene *s, const real *x, int part, const real *nrm, const r
  * du = path * U * 2/width (perspective; a parallel ray moves by U * 2/width) and the hit, which
  * stays on the surface, by du - r (nrm.du) / (nrm.r) along the ray r. `path` is the ray parameter
  * from the eye (for reflections: summed over the bounces, which is exact for flat mirrors). */
-bool on_curve(const Scene *s, const real *x, const real *nrm, const real *view, real path)
+maskW on_curve(const Scene *s, const realW *x, const realW *nrm, const realW *view, realW path)
 {
     __global const real *B = s->camera + CAM_BASIS;
-    const real reach = s->camera[CAM_PERSPECTIVE] != 0 ? path : 1;
-    real U[N], V[N], du[3], dv[3];
+    const realW reach = s->camera[CAM_PERSPECTIVE] != 0 ? path : (realW)1;
+    realW U[N], V[N], du[3], dv[3];
     for (int i = 0; i < N; ++i) {
         U[i] = s->camera[CAM_U + i];
         V[i] = s->camera[CAM_V + i];
     }
     to_flat(B, U, du);
     to_flat(B, V, dv);
-    const real nv = dot3(nrm, view);
-    if (!(nv != 0)) return false;
-    const real su = dot3(nrm, du) / nv, sv = dot3(nrm, dv) / nv;
+    const realW nv = dot3(nrm, view);
+    const realW su = dot3(nrm, du) / nv, sv = dot3(nrm, dv) / nv;
     for (int k = 0; k < 3; ++k) {
         du[k] = reach * s->material[M_PIXEL] * (du[k] - su * view[k]);
         dv[k] = reach * s->material[M_PIXEL + 1] * (dv[k] - sv * view[k]);
     }
     const real band = s->material[M_CURVE_WIDTH] / 2; /* pixels either side */
+    maskW on = MASK_FALSE;
     for (int k = 0; k < CURVES; ++k) {
         __global const real *plane = s->planes + (CUT_PLANES + k) * PLANE_SIZE;
-        real n_n[N], n[3];
+        realW n_n[N], n[3];
         for (int i = 0; i < N; ++i) n_n[i] = plane[i];
         to_flat(B, n_n, n);
-        const real f = dot_n(n_n, x) - plane[N], fu = dot3(n, du), fv = dot3(n, dv);
-        if (f * f <= band * band * (fu * fu + fv * fv)) return true;
+        const realW f = dot_lanes(n_n, x) - plane[N], fu = dot3(n, du), fv = dot3(n, dv);
+        on = on || f * f <= band * band * (fu * fu + fv * fv);
     }
-    return false;
+    return nv != 0 && on; /* seen edge-on: no step along the surface to measure */
 }
 #endif
 
@@ -131,7 +131,7 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
         rgb[c] = colour * diffuse[c] + s->material[M_SPECULAR] * specular[c];
     }
 #if CURVES
-    if (on_curve(s, x, nrm, view, path))
-        for (int c = 0; c < 3; ++c) rgb[c] = s->material[M_CURVE_COLOUR + c];
+    const maskW curve = on_curve(s, x, nrm, view, path);
+    for (int c = 0; c < 3; ++c) rgb[c] = SELECT(rgb[c], (realW)s->material[M_CURVE_COLOUR + c], curve);
 #endif
 }

@@ -98,13 +98,14 @@ def test_rays_past_the_last_whole_packet(packets):
     np.testing.assert_allclose(t, [4.0] * 5 + [1.0], rtol=1e-12)
 
 
-@pytest.mark.parametrize("aa", [1, 2])
-def test_packet_render_matches_the_scalar_render(aa):
+@pytest.mark.parametrize("options", [{}, {"aa": 2}, {"curves": [(0, 0, 1, 0), (1, 0, 0, 0.3)]}],
+                         ids=["plain", "aa", "curves"])
+def test_packet_render_matches_the_scalar_render(options):
     """The render path in packets (tiles of 2x2 doubles) against one ray per work-item, on a size
-    the tiles do not divide, with one sample a pixel and with 2x2: the same pixels."""
+    the tiles do not divide: the same pixels."""
     s = algcl.load("kummer")
-    scalar = s.render(37, 23, lanes=1, solver="yuksel", aa=aa)
-    packet = s.render(37, 23, lanes=4, solver="yuksel", aa=aa)
+    scalar = s.render(37, 23, lanes=1, solver="yuksel", **options)
+    packet = s.render(37, 23, lanes=4, solver="yuksel", **options)
     assert packet.metadata["lanes"] == "4" and scalar.metadata["lanes"] == "1"
     np.testing.assert_allclose(packet.rgba, scalar.rgba, atol=1e-6)
     np.testing.assert_allclose(packet.depth, scalar.depth, rtol=1e-6)
