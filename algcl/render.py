@@ -59,9 +59,8 @@ class Effects:
     @property
     def packets(self) -> bool:
         """Whether this render's program may trace rays in packets (kernels/lanes.cl). Rays that
-        start on the surface and the root bound of ``clip none`` are scalar code (one ray per
-        work-item) so far."""
-        return not (self.secondary_rays or self.clip == "none")
+        start on the surface are scalar code (one ray per work-item) so far."""
+        return not self.secondary_rays
 
     @property
     def secondary_rays(self) -> bool:

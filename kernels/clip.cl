@@ -1,8 +1,8 @@
 /* The clip region: the part of space where the surface is drawn. A sphere, a box, or none (then
  * wherever roots can be), less the half-spaces the cut planes remove. Each is convex, so the part
  * of a ray inside is one interval (t0, t1], and every ray of a render (primary, shadow, reflected,
- * seen-through) is narrowed to it. Lane-generic (kernels/lanes.cl) but for CLIP_NONE, which only
- * LANES 1 programs hold; a lane outside gets t0 = t1 from the sphere.
+ * seen-through) is narrowed to it. Lane-generic (kernels/lanes.cl); a lane outside the sphere gets
+ * t0 = t1.
  */
 
 #if CLIP_SPHERE
@@ -55,19 +55,18 @@ maskW clip_to_box(const realW *o, const realW *d, __global const real *centre,
 /* No clip shape: where roots can be, around the ray's point nearest the clip centre as far as
  * Fujiwara's bound reaches (root_bound, trace.cl), with some slack so a root at the bound stays
  * inside; from t = 0 on. Each ray needs the bound's coefficients once more: not free. */
-bool clip_to_bound(const Scene *s, const real *o, const real *d, real *t0, real *t1)
+maskW clip_to_bound(const Scene *s, const realW *o, const realW *d, realW *t0, realW *t1)
 {
-    real oc[N], p[N];
+    realW oc[N], p[N];
     for (int i = 0; i < N; ++i) oc[i] = o[i] - s->camera[CAM_CENTRE + i];
-    real dd = dot_n(d, d);
-    if (!(dd > 0)) return false;
-    real tc = fmax(-dot_n(oc, d) / dd, (real)0);
+    const realW dd = dot_lanes(d, d);
+    const realW tc = fmax(-dot_lanes(oc, d) / dd, (realW)0);
     for (int i = 0; i < N; ++i) p[i] = o[i] + tc * d[i];
-    real reach = root_bound(p, d, s->prm) * (1 + 16 * REAL_EPS);
+    realW reach = root_bound(p, d, s->prm) * (1 + 16 * REAL_EPS);
     reach += (real)1e-3 * (reach + tc) + (real)1e-6 / sqrt(dd);
-    *t0 = fmax(tc - reach, (real)0);
+    *t0 = fmax(tc - reach, (realW)0);
     *t1 = tc + reach;
-    return isfinite(*t1) && *t1 > *t0;
+    return dd > 0 && isfinite(*t1) && *t1 > *t0;
 }
 #endif
 

@@ -98,8 +98,8 @@ def test_rays_past_the_last_whole_packet(packets):
     np.testing.assert_allclose(t, [4.0] * 5 + [1.0], rtol=1e-12)
 
 
-@pytest.mark.parametrize("options", [{}, {"aa": 2}, {"curves": [(0, 0, 1, 0), (1, 0, 0, 0.3)]}],
-                         ids=["plain", "aa", "curves"])
+@pytest.mark.parametrize("options", [{}, {"aa": 2}, {"curves": [(0, 0, 1, 0), (1, 0, 0, 0.3)]},
+                                     {"clip_shape": "none"}], ids=["plain", "aa", "curves", "no clip"])
 def test_packet_render_matches_the_scalar_render(options):
     """The render path in packets (tiles of 2x2 doubles) against one ray per work-item, on a size
     the tiles do not divide: the same pixels."""
