@@ -204,7 +204,7 @@ def accuracy(surfaces=None, *, solvers=None, tolerances=TOLERANCES, precisions=P
     >>> result = accuracy(["sphere"], solvers=["closed"], tolerances=[1e-6], precisions=["double"],
     ...                   rays=20, size=8, runs=1)  # doctest: +SKIP
     """
-    from .bench import _scene_for, run_header
+    from .bench import check_suite, run_header
 
     require_extras()
     if rays < 1 or size < 2 or runs < 1:
@@ -212,12 +212,8 @@ def accuracy(surfaces=None, *, solvers=None, tolerances=TOLERANCES, precisions=P
     for tol in tolerances:
         if not 0 < tol < 1:
             raise AlgclError(f"a tolerance must be between 0 and 1, not {tol:g}")
-    for p in precisions:
-        if p not in PRECISIONS:
-            raise AlgclError(f"unknown precision '{p}' (known: {', '.join(PRECISIONS)})")
     names = list(surfaces or SURFACES)
-    for name in names:
-        _scene_for(name)  # an unknown surface fails now, not after the others' work
+    check_suite(names, solvers, precisions, known_precisions=PRECISIONS)  # now, not after the work
     started = time.perf_counter()
     result = {"header": run_header(device, f"{size}x{size} pixels, {rays} certified rays, median of {runs}"),
               "settings": {"size": size, "rays": rays, "runs": runs, "seed": seed,

@@ -163,6 +163,29 @@ def solver_operations(scene, solver: str, precision: str, device=None,
     return total, share
 
 
+def check_suite(surfaces: list[str], solvers, precisions=("float", "double"), size: int = 1, runs: int = 1,
+                known_precisions=("float", "double")) -> None:
+    """Fail before any work on what a run over these surfaces cannot do: an unknown surface, solver
+    or precision, a size or run count below 1, or a solver that handles none of the surfaces'
+    degrees (one that handles some of them skips the others)."""
+    from .kernel import SOLVERS, solver_for
+
+    if runs < 1 or size < 1:
+        raise AlgclError("--runs and --size must be at least 1")
+    for p in precisions:
+        if p not in known_precisions:
+            raise AlgclError(f"unknown precision '{p}' (known: {', '.join(known_precisions)})")
+    degrees = {name: _scene_for(name).surface.max_part_degree for name in surfaces}
+    for solver in solvers or ():
+        if solver == "auto":
+            continue
+        solver_for(solver, 1)  # an unknown name
+        if all(SOLVERS[solver] < d for d in degrees.values()):
+            shown = ", ".join(f"{name}: {d}" for name, d in degrees.items())
+            raise AlgclError(f"the {solver} solver handles degree <= {SOLVERS[solver]}; "
+                             f"none of these surfaces is (degrees {shown})")
+
+
 def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers=("auto",),
               precisions=("float", "double"), device: str | None = None) -> list[dict]:
     """One row per surface x solver x precision: build times, first launch, frame times."""
@@ -260,7 +283,8 @@ def _worker(args: dict) -> list[dict]:
     proc = subprocess.run([sys.executable, "-c", code, json.dumps(args)], env=env, capture_output=True,
                           text=True, cwd=tempfile.gettempdir())
     if proc.returncode != 0:
-        raise AlgclError(f"a benchmark process failed:\n{proc.stderr.strip().splitlines()[-1]}")
+        last = proc.stderr.strip().splitlines()[-1]
+        raise AlgclError(f"a benchmark process failed: {last.removeprefix('algcl.errors.AlgclError: ')}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
@@ -273,6 +297,7 @@ def bench(surfaces=None, size: int = 1024, runs: int = 5, solvers=("auto",), pre
     >>> result["rows"][0]["surface"], result["rows"][0]["mrays_s"] > 0
     ('sphere', True)
     """
+    check_suite(list(surfaces or SUITE), solvers, precisions, size, runs)
     facts = device_facts(device)
     result = {"date": time.strftime("%Y-%m-%d %H:%M"), "facts": facts,
               "peak_gflops": {p: peak_gflops(device, p) for p in precisions}, "rows": []}

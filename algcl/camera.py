@@ -56,8 +56,7 @@ def look_at(eye, look, up, fov: float, aspect: float, projection: str = "perspec
         raise AlgclError("the camera's up vector is parallel to its view direction")
     v /= np.linalg.norm(v)
     right = np.cross(f, v)
-    if not 0 < fov < 180:
-        raise AlgclError(f"the field of view must be between 0 and 180 degrees, not {fov:g}")
+    _check_fov(fov)
     if projection not in ("perspective", "parallel"):
         raise AlgclError(f"unknown projection '{projection}' (known: perspective, parallel)")
     tangent = math.tan(math.radians(fov) / 2)
@@ -119,7 +118,14 @@ def explicit(R, U, V, E=None, D=None) -> Camera:
                   tuple(_tuple(b) for b in basis))
 
 
+def _check_fov(fov: float) -> None:
+    # Below 1e-6 degrees the eye would sit farther than doubles can place it from the clip sphere.
+    if not 1e-6 <= fov < 180:
+        raise AlgclError(f"the field of view must be between 0 and 180 degrees, not {fov:g}")
+
+
 def framing_eye(centre, radius: float, fov: float, direction=(1.0, -1.6, 0.9)) -> np.ndarray:
     """An eye point from which the clip sphere fills the view (vertical fov, degrees)."""
+    _check_fov(fov)
     distance = radius / math.sin(math.radians(fov) / 2) * 1.02
     return np.asarray(centre, float) + _unit(direction, "framing direction") * distance

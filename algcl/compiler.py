@@ -158,6 +158,8 @@ class _Evaluator:
             e = int(_rational(node.right, self.source))
             if e < 0:
                 raise self.source.error(f"the exponent {e} is negative: not a polynomial", node.right)
+            if _big_power(node, self.source):
+                return self.scalars[_key(node)]
             base = self.value(node.left)
             if self.coordinate_degree(base) * e > MAX_DEGREE or e > 4 * MAX_DEGREE:
                 raise self.source.error(
@@ -271,6 +273,12 @@ def _rational(node: Node, source: SurfaceSource) -> Fraction:
         raise source.error("division by zero", node) from None
 
 
+def _big_power(node: Binary, source: SurfaceSource) -> bool:
+    """Whether *node* is a number to a whole power too high to keep exact (2^100): a float then."""
+    return (_kind(node.left, source) == "rational" and _kind(node, source) == "constant"
+            and _is_integer(node.right, source))
+
+
 def _scalar_nodes(node: Node, source: SurfaceSource, found: dict) -> None:
     """Collect the subtrees that become scalars, innermost first, keyed by structure."""
     if isinstance(node, Binary):
@@ -280,6 +288,8 @@ def _scalar_nodes(node: Node, source: SurfaceSource, found: dict) -> None:
             found.setdefault(_key(node), ("reciprocal", node))
         elif node.op == "^" and _kind(node, source) == "constant" and not _is_integer(node.right, source):
             found.setdefault(_key(node), ("value", node))  # such as 5^(1/2)
+        elif node.op == "^" and _big_power(node, source):
+            found.setdefault(_key(node), ("value", node))
     elif isinstance(node, Unary):
         _scalar_nodes(node.arg, source, found)
     elif isinstance(node, Call):

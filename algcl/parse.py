@@ -270,7 +270,10 @@ def constant_value(node: Node, source: SurfaceSource, params: dict[str, float] |
     """The float value of an expression made of numbers, constants and (if given) parameter values."""
     params = params or {}
     if isinstance(node, Num):
-        return float(node.value)
+        try:
+            return float(node.value)
+        except OverflowError:
+            raise source.error("the number is too large for a double", node) from None
     if isinstance(node, Name):
         if node.name in CONSTANTS:
             return CONSTANTS[node.name]

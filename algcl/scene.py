@@ -364,6 +364,8 @@ class Scene:
             raise AlgclError(f"origins {o.shape} and directions {d.shape} must have the same shape")
         if not (math.isfinite(tmin) and tmax > tmin):
             raise AlgclError(f"need a finite tmin below tmax, not ({tmin}, {tmax}]")
+        if precision not in (None, "float", "double", "mixed"):
+            raise AlgclError(f"unknown precision '{precision}' (known: float, double, mixed)")
         if precision == "mixed":  # float, and the rays it cannot vouch for again in double
             from .mixed import intersect
 
@@ -410,7 +412,10 @@ class Scene:
 
     def _rays(self, values) -> np.ndarray:
         n = self.surface.dimension
-        a = np.asarray(values, np.float64)
+        try:
+            a = np.asarray(values, np.float64)
+        except (TypeError, ValueError):
+            raise AlgclError(f"expected an array of numbers of shape (N, {n})") from None
         if a.size == 0:
             return np.zeros((0, n))
         if a.ndim != 2 or a.shape[1] != n:

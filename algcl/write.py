@@ -41,12 +41,20 @@ def publish(tmp: str, path) -> None:
 
 
 def check_folder(path: str) -> None:
-    """Fail early if *path*'s folder does not exist or is not writable."""
+    """Fail early if *path* is a folder, or its folder does not exist or cannot take a new file
+    (tried with a temporary file: permissions alone do not tell, e.g. on /proc or a full disk)."""
     folder = Path(path).parent if str(Path(path).parent) else Path(".")
+    if Path(path).is_dir():
+        raise AlgclError(f"{path}: is a folder; give a file name")
     if not folder.is_dir():
         raise AlgclError(f"{path}: the folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise AlgclError(f"{path}: the folder {folder} is not writable")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".algcl-probe-"):
+            pass
+    except OSError as exc:
+        raise AlgclError(f"{path}: cannot write in the folder {folder} ({exc.strerror})") from None
 
 
 def check_writable(path: str) -> None:
@@ -81,14 +89,20 @@ def write_image(image: Image, path: str) -> None:
     check_writable(path)
     p = Path(path)
     pixels, spec = _pixels_and_spec(image, p.suffix)
-    fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.stem}-", suffix=p.suffix)
-    os.close(fd)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.stem}-",
+                                   suffix=p.suffix)
+        os.close(fd)
+    except OSError as exc:
+        raise AlgclError(f"{path}: cannot write it ({exc.strerror})") from None
     try:
         out = _oiio().ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec) or not out.write_image(pixels) or not out.close():
             message = out.geterror() if out is not None else _oiio().geterror()
             raise AlgclError(f"{path}: could not write the image: {message}")
         publish(tmp, p)
+    except OSError as exc:
+        raise AlgclError(f"{path}: cannot write it ({exc.strerror})") from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

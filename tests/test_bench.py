@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from algcl import bench
+from algcl.errors import AlgclError
 
 
 @pytest.fixture(scope="module")
@@ -56,8 +57,15 @@ def test_cli_bench_writes_json(tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["--threads", "0"], "whole numbers"), (["--solvers", "newton"], "unknown solver"),
     (["--precisions", "half"], "unknown precision"), (["--json", "/no/such/dir/x.json"], "does not exist"),
+    (["--size", "0"], "--runs and --size must be at least 1"),
 ])
 def test_cli_bench_mistakes(args, words, tmp_path):
     r = subprocess.run([sys.executable, "-m", "algcl.cli", "bench", "sphere", "--size", "8", *args],
                        capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert r.returncode == 1 and words in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_solver_for_none_of_the_surfaces_is_refused_before_the_work():
+    with pytest.raises(AlgclError, match="the closed solver handles degree <= 4; none of these surfaces"):
+        bench.check_suite(["barth-sextic"], ["closed"])
+    bench.check_suite(["barth-sextic", "sphere"], ["closed"])  # the sextic is skipped, the sphere run

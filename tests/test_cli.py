@@ -60,6 +60,27 @@ def test_user_mistakes(tmp_path, args, code, words):
     assert os.listdir(tmp_path) == []
 
 
+@pytest.mark.parametrize("eq, words", [
+    ("view clip = 1e400\nx^2 + y^2 + z^2 - 1\n", "f.eq:1:13: the number is too large for a double"),
+    ("param mu = 1e400\nx^2 + y^2 + z^2 - mu\n", "f.eq:1:12: the number is too large for a double"),
+    ("2^100000 x^2 + y^2 + z^2 - 1\n", "f.eq:1:2: the value is too large or not real"),
+    ("view fov = 0\nx^2 + y^2 + z^2 - 1\n", "the field of view must be between 0 and 180 degrees"),
+])
+def test_impossible_values_are_clear_errors(tmp_path, eq, words):
+    (tmp_path / "f.eq").write_text(eq)
+    r = run(["render", "f.eq", "-o", "f.png", "--size", "8x8"], tmp_path)
+    assert r.returncode == 1 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "f.png").exists()
+
+
+def test_outputs_that_cannot_be_written_are_refused_first(tmp_path):
+    (tmp_path / "d.png").mkdir()
+    r = run(["render", "sphere", "-o", "d.png"], tmp_path)
+    assert r.returncode == 1 and "d.png: is a folder" in r.stderr and "Traceback" not in r.stderr
+    r = run(["render", "sphere", "-o", "/proc/x.png"], tmp_path)  # writable to root by permissions
+    assert r.returncode == 1 and "cannot write in the folder /proc" in r.stderr, r.stderr
+
+
 def test_compile_prints_code_and_counts(tmp_path):
     r = run(["compile", "steiner"], tmp_path)
     assert r.returncode == 0, r.stderr

@@ -194,3 +194,9 @@ def test_compile_command_shows_the_form_and_both_counts(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "P's own expression tree" in r.stdout and "v11 = (x^2 + y^2 + z^2 - 1)^2" in r.stdout
     assert "coefficient form: tree (asked for with --coefficients tree); operations: expanded" in r.stdout
+
+
+def test_a_number_to_a_high_power_is_a_number():
+    """2^100 has no degree (it was refused as a power above the degree limit)."""
+    surface = compile_surface(parse_source("2^100 x^2 + y^2 + z^2 - 1"))
+    assert surface.degree == 2 and str(2**100) in surface.code
