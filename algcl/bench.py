@@ -209,7 +209,8 @@ def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers=("au
                 first = scene.render(8, 8, solver=solver, precision=precision, device=device)
                 cold = time.perf_counter() - start
                 # Warm: the same source built again in a new context, from PoCL's disk cache.
-                source = kernel_module.program_source(scene.surface, first.metadata["solver"], precision)
+                source = kernel_module.program_source(scene.surface, first.metadata["solver"], precision,
+                                                      lanes=int(first.metadata["lanes"]))
                 fresh = cl.Context(device_module.context_for(device).devices)
                 start = time.perf_counter()
                 kernel_module.build_program(fresh, source)
