@@ -44,7 +44,7 @@ MAX_NUMBER_BITS = 4096  # of an exact constant such as 3^96: far beyond double p
 # Terms of the expanded P (a degree-24 surface in 3 coordinates has at most 2925); ALGCL_MAX_TERMS
 # raises it for big surfaces in many coordinates.
 MAX_TERMS = int(os.environ.get("ALGCL_MAX_TERMS", "20000"))
-VERSION = "5"  # part of the cache key: bump when the generated code changes
+VERSION = "6"  # part of the cache key: bump when the generated code changes
 COEFFICIENT_FORMS = ("auto", "expanded", "tree")
 # The cost model of "auto": the tree form is chosen when TREE_OP_WEIGHT x its operations are fewer
 # than the expanded form's after CSE. The weight is the measured cost of a tree operation against an
@@ -572,6 +572,12 @@ def _compile(source: SurfaceSource, coefficients: str) -> CompiledSurface:
     sign = 1 if content > 0 else -1
     factors = [(sign * f, e) for f, e in found_factors if _coordinate_degree(f, n) >= 1]
     factors.sort(key=lambda fe: (_coordinate_degree(fe[0], n), str(fe[0])))
+    for f, _ in factors:  # primitive, integer coefficients: the kernel's, which must fit a double
+        biggest = max(abs(int(c)) for c in f.coeffs())
+        if biggest.bit_length() > 1000:  # (with room for the powers of o and d they multiply)
+            raise source.error(
+                f"the equation's coefficients span more than doubles can hold (a factor's integer "
+                f"coefficients reach about 10^{len(str(biggest)) - 1}): rescale it", _start(source.equation))
 
     # Scalars in C: constants by value, reciprocals from the divisor's polynomial in parameters.
     Rs, *sgens = ring(param_syms + scalar_syms, sympy.QQ)

@@ -337,6 +337,7 @@ def parse_source(text: str, filename: str = "<text>") -> SurfaceSource:
     >>> parse_source("x^2 + y^2 + z^2 - 1").variables
     ('x', 'y', 'z')
     """
+    text = text.removeprefix("\ufeff")  # a byte-order mark some editors write
     source = SurfaceSource(text, filename, ("x", "y", "z"), {}, Num(1, 1, Fraction(0)))
     equation_tokens: list[Token] = []
     vars_seen = False

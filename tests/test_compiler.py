@@ -197,6 +197,15 @@ def test_compile_command_shows_the_form_and_both_counts(tmp_path):
 
 
 def test_a_number_to_a_high_power_is_a_number():
-    """2^100 has no degree (it was refused as a power above the degree limit)."""
+    """2^100 has no degree (it was refused as a power above the degree limit): past exact
+    arithmetic's limit on exponents it is a double constant, a scalar."""
     surface = compile_surface(parse_source("2^100 x^2 + y^2 + z^2 - 1"))
-    assert surface.degree == 2 and str(2**100) in surface.code
+    assert surface.degree == 2 and list(surface.scalars.values()) == [repr(2.0**100)]
+
+
+@pytest.mark.parametrize("text", ["x y z + 1e-400", "x^2 + y^2 + z^2 - 1e400"])
+def test_coefficients_beyond_doubles_are_refused(text):
+    """Made primitive, these have integer coefficients near 10^400: a kernel would get inf (and
+    draw nothing) instead of the surface."""
+    with pytest.raises(EqError, match="coefficients span more than doubles can hold"):
+        compile_surface(parse_source(text))

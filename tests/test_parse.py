@@ -83,3 +83,7 @@ def test_error_shows_the_line_and_a_caret():
     assert lines[0].startswith("k.eq:2:")
     assert lines[1].strip() == "sin("
     assert lines[2].index("^") - 4 == info.value.col - 1
+
+
+def test_a_byte_order_mark_is_not_a_character():
+    assert parse_source("\ufeffx^2 + y^2 + z^2 - 1").variables == ("x", "y", "z")
