@@ -245,18 +245,20 @@ def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers=("au
 
 
 def table(rows: list[dict], peaks: dict | None = None) -> str:
-    """The rows as a markdown table, with a roofline when peaks are known: the arithmetic per pixel
-    (the share of pixels whose ray reaches a solver, times the compiler's coefficient operations
-    plus the solver's counted ones, `solver_operations`; "?" where they could not be counted)
-    against the measured peak gives the rate the device could reach at most; the last column is
-    how much of it the kernel gets. Camera, clipping and shading arithmetic are not counted."""
+    """The rows as a markdown table, with a roofline when peaks are known: the arithmetic of a ray
+    that reaches a solver (the compiler's coefficient operations plus the solver's counted ones,
+    `solver_operations`; "?" where they could not be counted), times the share of pixels whose
+    ray does (the others miss the clip sphere), against the measured peak gives the rate the
+    device could reach at most; the last column is how much of it the kernel gets. Camera,
+    clipping and shading arithmetic are not counted."""
     head = ("| surface | deg | solver | precision | threads | Mrays/s (median) | min | max | ms/frame | "
-            "build cold s | warm s | first frame s | ops/pixel (coeff + solver) | "
+            "build cold s | warm s | first frame s | ops/solved ray (coeff + solver) | pixels solved | "
             "bound Mrays/s (% reached) |")
-    lines = [head, "|" + " --- |" * 14]
+    lines = [head, "|" + " --- |" * 15]
     for r in rows:
         solver_ops = r.get("solver_ops")
-        ops = r["solved_share"] * (r["coefficient_ops"] + (solver_ops or 0))
+        per_ray = r["coefficient_ops"] + (solver_ops or 0)
+        ops = r["solved_share"] * per_ray
         peak = (peaks or {}).get(r["precision"])
         bound = f"{peak * 1e3 / ops:.0f} ({100 * r['mrays_s'] * ops / (peak * 1e3):.1f}%)" if peak else "-"
         counted = f"{solver_ops:.0f}" if solver_ops is not None else "?"
@@ -265,7 +267,8 @@ def table(rows: list[dict], peaks: dict | None = None) -> str:
             f"{r['threads'] or 'all'} | "
             f"{r['mrays_s']:.2f} | {r['mrays_s_min']:.2f} | {r['mrays_s_max']:.2f} | "
             f"{1e3 * r['median_s']:.1f} | {r['build_cold_s']:.2f} | {r['build_warm_s']:.2f} | "
-            f"{r['first_frame_s']:.2f} | {ops:.0f} ({r['coefficient_ops']} + {counted}) | {bound} |")
+            f"{r['first_frame_s']:.2f} | {per_ray:.0f} ({r['coefficient_ops']} + {counted}) | "
+            f"{r['solved_share']:.0%} | {bound} |")
     return "\n".join(lines)
 
 

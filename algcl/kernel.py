@@ -77,11 +77,11 @@ def lanes_for(context, precision: str) -> int:
 def solver_for(solver: str | None, degree: int) -> str:
     """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree."""
     if solver in (None, "auto"):
-        # From the certified suite and benchmarks/solvers.py (docs/solvers.md): the quadratic formula
-        # is exact enough; Yuksel's derivative chain is as fast as the closed forms at degree 3-4
-        # and keeps double roots (Steiner's double lines: 100% against 61%); above, the paper's
-        # isolator is the fastest that passes every bar. In packets, where both are lane-synchronous,
-        # neither is the faster everywhere (benchmarks/packets.py), so the choice is the same.
+        # Every solver passes the certified suite's bars (docs/solvers.md), so this is speed: the
+        # quadratic formula; at degree 3-4 Yuksel's derivative chain, as fast as the closed forms
+        # one ray a work-item and lane-synchronous in packets, where the closed forms run lane by
+        # lane; above, the paper's isolator. In packets, where both are lane-synchronous, neither
+        # is the faster everywhere (benchmarks/packets.py), so the choice is the same.
         return "closed" if degree <= 2 else "yuksel" if degree <= 4 else "descartes"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")

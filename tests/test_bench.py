@@ -34,7 +34,7 @@ def test_report_is_a_markdown_table(result):
     text = bench.report(result)
     assert "| surface | deg | solver |" in text
     assert text.count("| sphere |") == 2 and "measured peak" in text
-    assert "ops/pixel (coeff + solver)" in text and "% reached" in text
+    assert "ops/solved ray (coeff + solver)" in text and "% reached" in text
 
 
 def test_chebyshev_family_has_the_right_degree():
