@@ -110,6 +110,34 @@ class Scene:
     def __init__(self, source: SurfaceSource, coefficients: str = "auto"):
         self.source = source
         self.surface: CompiledSurface = compile_surface(source, coefficients)
+        self._check_view_settings()
+
+    def _check_view_settings(self) -> None:
+        """Refuse a view setting of the file that a render could not use, naming its place in the
+        file, now rather than at the first render. The settings are checked together, as a render
+        uses them; on a failure, the setting whose default makes the check pass is the one named."""
+        if self.surface.dimension < 3:  # no render; Scene.intersect takes no view settings
+            return
+
+        def check(overrides: dict) -> None:
+            camera = self.camera(64, 64, overrides)[0]
+            self._settings(camera, overrides)
+            self._tolerance(overrides, "double")
+            solver_for(self.view("solver", overrides), self.surface.max_part_degree)
+            if self.view("precision", overrides) not in (None, "float", "double"):
+                raise AlgclError(f"unknown precision '{self.view('precision', overrides)}' "
+                                 "(known: float, double)")
+
+        try:
+            check({})
+        except AlgclError as exc:
+            for key, setting in self.source.view.items():
+                try:
+                    check({"_defaults_for": {key}})
+                except AlgclError:
+                    continue
+                raise self.source.error(str(exc), setting) from None
+            raise
 
     @property
     def params(self) -> dict[str, float]:
@@ -122,7 +150,7 @@ class Scene:
         overrides = overrides or {}
         if overrides.get(key) is not None:
             return overrides[key]
-        if key in self.source.view:
+        if key in self.source.view and key not in overrides.get("_defaults_for", ()):
             values = {**self.params, **(overrides.get("params") or {})}
             return self.source.view[key].value_at(self.source, values)
         return DEFAULTS.get(key)

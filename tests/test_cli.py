@@ -73,6 +73,18 @@ def test_impossible_values_are_clear_errors(tmp_path, eq, words):
     assert not (tmp_path / "f.png").exists()
 
 
+@pytest.mark.parametrize("setting, words", [
+    ("clip = -1", "the clip radius must be positive"), ("fov = 200", "the field of view"),
+    ("solver = nope", "unknown solver 'nope'"), ("tolerance = 5", "the tolerance must be between 0 and 1"),
+    ("mode = foo", "unknown mode 'foo'"), ("box = 1, 0, 1", "the box's half-widths must be positive"),
+])
+def test_a_bad_view_setting_is_named_at_its_place(tmp_path, setting, words):
+    (tmp_path / "v.eq").write_text(f"# a sphere\nview {setting}\nx^2 + y^2 + z^2 - 1\n")
+    r = run(["render", "v.eq", "-o", "v.png", "--size", "8x8"], tmp_path)
+    assert r.returncode == 1 and r.stderr.startswith("algcl: error: v.eq:2:6: " + words), r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "v.png").exists()
+
+
 def test_outputs_that_cannot_be_written_are_refused_first(tmp_path):
     (tmp_path / "d.png").mkdir()
     r = run(["render", "sphere", "-o", "d.png"], tmp_path)
