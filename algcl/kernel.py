@@ -78,11 +78,11 @@ def solver_for(solver: str | None, degree: int) -> str:
     """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree."""
     if solver in (None, "auto"):
         # Every solver passes the certified suite's bars (docs/solvers.md), so this is speed: the
-        # quadratic formula; at degree 3-4 Yuksel's derivative chain, as fast as the closed forms
-        # one ray a work-item and lane-synchronous in packets, where the closed forms run lane by
-        # lane; above, the paper's isolator. In packets, where both are lane-synchronous, neither
-        # is the faster everywhere (benchmarks/packets.py), so the choice is the same.
-        return "closed" if degree <= 2 else "yuksel" if degree <= 4 else "descartes"
+        # closed forms up to degree 4 (in packets, where renders run, 1.05-1.4x Yuksel's chain on
+        # the quartics; one ray a work-item 0.85-0.95x), the paper's isolator above (where it and
+        # the chain are both lane-synchronous, neither is the faster everywhere:
+        # benchmarks/packets.py).
+        return "closed" if degree <= 4 else "descartes"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")
     if degree > SOLVERS[solver]:
@@ -107,9 +107,9 @@ def solver_at_degree(solver: str, degree: int) -> str:
         text = other + "\n" + text
     for name in sorted(set(_DEFINITION.findall(text)), key=len, reverse=True):
         text = re.sub(rf"\b{name}\b", f"{name}_d{degree}", text)
-    # A lane-generic solver brings its macro layer, so that common.cl and the solver build alone;
-    # lanes.cl's include guard keeps one copy in a program.
-    lanes = kernel_text("lanes") + "\n" if solver in LANE_SOLVERS else ""
+    # A lane-generic solver brings its macro and maths layers, so that common.cl and the solver
+    # build alone; their include guards keep one copy in a program.
+    lanes = kernel_text("maths") + "\n" + kernel_text("lanes") + "\n" if solver in LANE_SOLVERS else ""
     return f"{lanes}#define DEG {degree}\n{text}\n#undef DEG\n"
 
 

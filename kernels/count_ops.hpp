@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 typedef uint64_t ulong;
 typedef uint32_t uint;
@@ -59,6 +60,12 @@ static bool isfinite(Counted x) { return std::isfinite(x.v); }
 static bool isnan(Counted x) { return std::isnan(x.v); }
 static bool isinf(Counted x) { return std::isinf(x.v); }
 static ulong clz(ulong x) { return x ? __builtin_clzll(x) : 64; }
+// Reinterpreting a value's bits (maths.cl's cube root guesses from them): no arithmetic.
+template <class To, class From> static To bits_as(From x) { To y; std::memcpy(&y, &x, sizeof y); return y; }
+static ulong as_ulong(Counted x) { return bits_as<ulong>((double)x.v); }
+static uint as_uint(Counted x) { return bits_as<uint>((float)x.v); }
+static Counted as_double(ulong x) { return Counted(bits_as<double>(x)); }
+static Counted as_float(uint x) { return Counted(bits_as<float>(x)); }
 template <class T> static T min(T a, T b) { return a < b ? a : b; }
 template <class T> static T max(T a, T b) { return a > b ? a : b; }
 

@@ -5,6 +5,9 @@
  * approximate ones on the device. Integer powers: pow_int (kernels/lanes.cl), repeated squaring.
  */
 
+#ifndef ALGCL_MATHS /* a solver's text may bring this file with it (as lanes.cl) */
+#define ALGCL_MATHS
+
 /* fabs, fmin and fmax as clang's element-wise builtins: the instructions themselves (llvm.fabs,
  * llvm.minnum, llvm.maxnum), with exactly the OpenCL functions' results, NaN handling included:
  * no error. For every program (scalar solvers too); other compilers keep their own. Both arguments
@@ -47,3 +50,4 @@ real cbrt_newton(real x)
     for (int it = 0; it < CBRT_STEPS; ++it) y -= (y * y * y - a) / (3 * y * y);
     return copysign(y, x);
 }
+#endif

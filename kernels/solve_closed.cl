@@ -1,4 +1,4 @@
-// algcl solver: max degree 4; falls back on bernstein
+// algcl solver: max degree 4; lanes; falls back on bernstein
 /* Closed-form roots for degree <= 4, made robust, and checked.
  *
  * Cubic: Cardano with the trigonometric form for three real roots, the one-real-root case taken
@@ -14,217 +14,226 @@
  * The answer is then checked, because formulas lose roots where two sheets cross (a double root
  * that rounding made complex): no complex pair within LOST_PAIR_WIDTH of the axis may come before
  * it (for a miss: none in (0, 1]), and a root must be zero within rounding or within tol of p's
- * zero by a Newton step. (A Descartes count before the root was tried first: it counts the complex
- * pairs in a lens about the interval, and sent 12-42% of the rays of a plain render to the
- * fallback.)
- * When the check fails the ray goes to the Bernstein isolator (solve_bernstein.cl), which finds
- * such roots (docs/solvers.md has how often).
+ * zero by a Newton step. (A Descartes count on the interval before the answer was tried first as
+ * the check: it counts the complex pairs in a lens about the interval, and sent 12-42% of the rays
+ * of a plain render to the fallback.) A ray that fails the check, or whose leading coefficient is
+ * negligible against the others (a ray along an asymptotic direction: a lower degree), goes to the
+ * Bernstein isolator (solve_bernstein.cl), which finds such roots (docs/solvers.md has how often).
+ *
+ * Lane-generic (kernels/lanes.cl): every lane computes the same formulas at once; the branches
+ * (one or three real roots of a cubic, a biquadratic) are taken where any lane needs them and
+ * selected per lane, and the fallback runs lane by lane for the lanes that need it.
  */
 #if DEG > 4
 #error "the closed-form solver handles degree <= 4"
 #endif
 
-/* Keep the smallest candidate in (0, 1]. */
-void consider_root(const real *a, real s, real *best)
+/* Newton steps from s, each kept only where it lowers |p| (common.cl's polish_root, in step). */
+realW polished(const realW *a, realW s)
 {
-    if (!isfinite(s)) return;
-    s = polish_root(a, DEG, s);
-    if (s > 0 && s <= 1 && s < *best) *best = s;
+    for (int it = 0; it < 2; ++it) {
+        realW dp;
+        const realW v = horner_with_derivative_lanes(a, DEG, s, &dp);
+        const realW next = s - v / dp;
+        s = SELECT(s, next, dp != 0 && v != 0 && fabs(horner_lanes(a, DEG, next)) < fabs(v));
+    }
+    return s;
+}
+
+/* Keep the smallest candidate in (0, 1] (NaN, a root that does not exist, never is). */
+void consider_root(const realW *a, realW s, realW *best)
+{
+    s = polished(a, s);
+    *best = SELECT(*best, s, s > 0 && s <= 1 && s < *best);
 }
 
 /* sqrt that treats tiny negative arguments (rounding of a zero) as zero; negative: NaN. */
-real sqrt_near_zero(real v, real scale)
+realW sqrt_near_zero(realW v, realW scale)
 {
-    if (v < 0 && v > -64 * REAL_EPS * scale) v = 0;
-    return sqrt(v);
+    return sqrt(SELECT(v, (realW)0, v < 0 && v > -64 * REAL_EPS * scale));
 }
 
-/* A complex pair re +- i im of p: keep in *lost the smallest real part in (0, 1] of a pair within
- * LOST_PAIR_WIDTH of the axis (a double root that rounding may have made complex). */
-void note_pair(real re, real im, real *lost)
+/* In the lanes of `pair`, a complex pair re +- i im of p: keep in *lost the smallest real part in
+ * (0, 1] of a pair within LOST_PAIR_WIDTH of the axis (a double root rounding may have made complex). */
+void note_pair(realW re, realW im, maskW pair, realW *lost)
 {
-    if (fabs(im) <= (real)LOST_PAIR_WIDTH && re > 0 && re <= 1) *lost = fmin(*lost, re);
+    *lost = SELECT(*lost, fmin(*lost, re), pair && fabs(im) <= (real)LOST_PAIR_WIDTH && re > 0 && re <= 1);
 }
 
-/* Real roots of c2 x^2 + c1 x + c0 (stable form: no cancellation). Returns their number; a complex
- * pair, shifted by *shift*, goes to note_pair. */
-int quadratic_roots(real c2, real c1, real c0, real shift, real *r, real *lost)
+/* The roots of c2 x^2 + c1 x + c0 (c2 != 0), shifted by *shift*, in r[0..1] (stable form: no
+ * cancellation); NaN where they are complex, and the pair goes to note_pair. */
+void quadratic_roots(realW c2, realW c1, realW c0, realW shift, realW *r, realW *lost)
 {
-    if (c2 == 0) {
-        if (c1 == 0) return 0;
-        r[0] = -c0 / c1;
-        return 1;
-    }
-    real d2 = c1 * c1 - 4 * c2 * c0, disc = sqrt_near_zero(d2, c1 * c1 + fabs(4 * c2 * c0));
-    if (isnan(disc)) {
-        note_pair(-c1 / (2 * c2) + shift, sqrt(-d2) / (2 * fabs(c2)), lost);
-        return 0;
-    }
-    real h = -(real)0.5 * (c1 + copysign(disc, c1));
-    r[0] = h / c2;
-    r[1] = h != 0 ? c0 / h : r[0];
-    return 2;
+    const realW d2 = c1 * c1 - 4 * c2 * c0, disc = sqrt_near_zero(d2, c1 * c1 + fabs(4 * c2 * c0));
+    const maskW complex_pair = !(disc >= 0);
+    note_pair(-c1 / (2 * c2) + shift, sqrt(fabs(d2)) / (2 * fabs(c2)), complex_pair, lost);
+    const realW h = (real)-0.5 * (c1 + SELECT(disc, -disc, c1 < 0));
+    r[0] = h / c2 + shift;
+    r[1] = SELECT(r[0], c0 / h + shift, h != 0);
 }
 
-/* Real roots of x^3 + b x^2 + c x + d. Returns their number; a complex pair goes to note_pair. */
-int monic_cubic_roots(real b, real c, real d, real *r, real *lost)
+/* The real cube root, lane by lane (kernels/maths.cl's cbrt_newton: PoCL's cbrt is 60 ns). */
+realW cbrt_lanes(realW x)
 {
-    real p = c - b * b / 3, q = 2 * b * b * b / 27 - b * c / 3 + d, shift = -b / 3;
-    real disc = q * q / 4 + p * p * p / 27;
-    real scale = q * q / 4 + fabs(p * p * p / 27);
-    if (disc > 64 * REAL_EPS * scale || p == 0) {
+    for (int i = 0; i < LANES; ++i) LANE(x, i) = cbrt_newton(LANE(x, i));
+    return x;
+}
+
+/* The real roots of x^3 + b x^2 + c x + d in r[0..2], NaN for those that do not exist; the complex
+ * pair of a one-real-root cubic goes to note_pair. */
+void monic_cubic_roots(realW b, realW c, realW d, realW *r, realW *lost)
+{
+    const realW p = c - b * b / 3, q = 2 * b * b * b / 27 - b * c / 3 + d, shift = -b / 3;
+    const realW disc = q * q / 4 + p * p * p / 27, scale = q * q / 4 + fabs(p * p * p / 27);
+    const maskW one = disc > 64 * REAL_EPS * scale || p == 0;
+    for (int k = 0; k < 3; ++k) r[k] = NAN;
+    if (ANY(one)) {
         /* One real root t = u + v, u^3 = -q/2 - sign(q) sqrt(disc) (no cancellation), v = -p/(3u). */
-        real sq = sqrt(fmax(disc, (real)0));
-        real u = cbrt(-q / 2 - copysign(sq, q));
-        real v = u != 0 ? -p / (3 * u) : 0;
-        real t = p >= 0 && u != 0 ? -q / (u * u + p / 3 + v * v) : u + v;
-        r[0] = t + shift;
-        note_pair(-t / 2 + shift, (real)0.8660254037844386 * fabs(u - v), lost); /* sqrt(3)/2 */
-        return 1;
+        const realW sq = sqrt(fmax(disc, (realW)0));
+        const realW u = cbrt_lanes(-q / 2 - SELECT(sq, -sq, q < 0));
+        const realW v = SELECT((realW)0, -p / (3 * u), u != 0);
+        const realW t = SELECT(u + v, -q / (u * u + p / 3 + v * v), p >= 0 && u != 0);
+        r[0] = SELECT(r[0], t + shift, one);
+        note_pair(-t / 2 + shift, (real)0.8660254037844386 * fabs(u - v), one, lost); /* sqrt(3)/2 */
     }
-    /* Three real roots (or a double one): trigonometric form. */
-    real m = 2 * sqrt(-p / 3);
-    real arg = clamp(3 * q / (p * m), (real)-1, (real)1);
-    real theta = acos(arg) / 3;
-    const real third = 2.0943951023931957; /* 2 pi / 3 */
-    for (int k = 0; k < 3; ++k) r[k] = m * cos(theta - k * third) + shift;
-    return 3;
+    if (ANY(!one)) {
+        /* Three real roots (or a double one): trigonometric form. */
+        const realW m = 2 * sqrt(fmax(-p / 3, (realW)0));
+        const realW theta = acos(clamp(3 * q / (p * m), (realW)-1, (realW)1)) / 3;
+        const real third = 2.0943951023931957; /* 2 pi / 3 */
+        for (int k = 0; k < 3; ++k) r[k] = SELECT(m * cos(theta - k * third) + shift, r[k], one);
+    }
 }
 
-/* How far (x^2 + f0 x + f1)(x^2 + f2 x + f3) is from x^4 + b x^3 + c x^2 + d x + e, per coefficient. */
-void factor_residual(real b, real c, real d, real e, const real *f, real *res)
+/* How far (x^2 + f0 x + f1)(x^2 + f2 x + f3) is from x^4 + b x^3 + c x^2 + d x + e, per coefficient;
+ * returns the sum of the magnitudes. */
+realW factor_residual(realW b, realW c, realW d, realW e, const realW *f, realW *res)
 {
     res[0] = f[0] + f[2] - b;
     res[1] = f[1] + f[0] * f[2] + f[3] - c;
     res[2] = f[0] * f[3] + f[2] * f[1] - d;
     res[3] = f[1] * f[3] - e;
-}
-
-real residual_size(const real *res)
-{
     return fabs(res[0]) + fabs(res[1]) + fabs(res[2]) + fabs(res[3]);
 }
 
 /* Newton's method on the factors' coefficients f (Orellana & De Michele's refinement): each step
- * solves J df = -residual, J the Jacobian of the product's coefficients, by Gaussian elimination
- * with partial pivoting, and is kept only while the residual shrinks. Ferrari's factors can be
- * far off when m or w is small or cancels; the refined ones are backward stable. */
-void refine_quadratic_factors(real b, real c, real d, real e, real *f)
+ * solves J df = -residual, J the Jacobian of the product's coefficients, and is kept only where the
+ * residual shrinks. J's first two columns have pivots 1 whatever f is, so elimination needs no
+ * pivoting and leaves a 2 x 2 system (a singular one gives no step). Ferrari's factors can be far
+ * off when m or w is small or cancels; the refined ones are backward stable. */
+void refine_quadratic_factors(realW b, realW c, realW d, realW e, realW *f)
 {
-    real res[4];
-    factor_residual(b, c, d, e, f, res);
-    real size = residual_size(res), good = 4 * REAL_EPS * (fabs(b) + fabs(c) + fabs(d) + fabs(e));
-    for (int it = 0; it < 4 && size > good; ++it) { /* most rays: none needed */
-        real m[4][5] = {{1, 0, 1, 0, -res[0]},
-                        {f[2], 1, f[0], 1, -res[1]},
-                        {f[3], f[2], f[1], f[0], -res[2]},
-                        {0, f[3], 0, f[1], -res[3]}};
-        bool singular = false;
-        for (int col = 0; col < 4 && !singular; ++col) {
-            int pivot = col;
-            for (int row = col + 1; row < 4; ++row)
-                if (fabs(m[row][col]) > fabs(m[pivot][col])) pivot = row;
-            for (int k = 0; k < 5; ++k) { real t = m[col][k]; m[col][k] = m[pivot][k]; m[pivot][k] = t; }
-            singular = m[col][col] == 0;
-            for (int row = col + 1; row < 4 && !singular; ++row) {
-                real ratio = m[row][col] / m[col][col];
-                for (int k = col; k < 5; ++k) m[row][k] -= ratio * m[col][k];
-            }
+    realW res[4];
+    realW size = factor_residual(b, c, d, e, f, res);
+    const realW good = 4 * REAL_EPS * (fabs(b) + fabs(c) + fabs(d) + fabs(e));
+    maskW active = size > good; /* most rays: no step needed */
+    for (int it = 0; it < 4 && ANY(active); ++it) {
+        /* Rows of J | -res: [1 0 1 0], [f2 1 f0 1], [f3 f2 f1 f0], [0 f3 0 f1]. Eliminate the first
+         * two columns, then solve for (df2, df3) by Cramer's rule and substitute back. */
+        const realW r0 = -res[0], r1 = -res[1] - f[2] * r0, g = f[0] - f[2];
+        const realW r2 = -res[2] - f[3] * r0 - f[2] * r1, r3 = -res[3] - f[3] * r1;
+        const realW A = f[1] - f[3] - f[2] * g, B = g, C = -f[3] * g, D = f[1] - f[3];
+        const realW det = A * D - B * C;
+        const realW df2 = (r2 * D - B * r3) / det, df3 = (A * r3 - C * r2) / det;
+        const realW df1 = r1 - g * df2 - df3, df0 = r0 - df2;
+        realW next[4] = {f[0] + df0, f[1] + df1, f[2] + df2, f[3] + df3}, next_res[4];
+        const realW next_size = factor_residual(b, c, d, e, next, next_res);
+        const maskW better = active && next_size < size;
+        for (int k = 0; k < 4; ++k) {
+            f[k] = SELECT(f[k], next[k], better);
+            res[k] = SELECT(res[k], next_res[k], better);
         }
-        if (singular) return;
-        real step[4], next[4], next_res[4];
-        for (int row = 3; row >= 0; --row) {
-            real v = m[row][4];
-            for (int k = row + 1; k < 4; ++k) v -= m[row][k] * step[k];
-            step[row] = v / m[row][row];
-        }
-        for (int k = 0; k < 4; ++k) next[k] = f[k] + step[k];
-        factor_residual(b, c, d, e, next, next_res);
-        real next_size = residual_size(next_res);
-        if (!(next_size < size)) return;
-        for (int k = 0; k < 4; ++k) { f[k] = next[k]; res[k] = next_res[k]; }
-        size = next_size;
+        size = SELECT(size, next_size, better);
+        active = better && size > good;
     }
 }
 
-/* Real roots of x^4 + b x^3 + c x^2 + d x + e (Ferrari, through the resolvent cubic). */
-int monic_quartic_roots(real b, real c, real d, real e, real *r, real *lost)
+/* The real roots of x^4 + b x^3 + c x^2 + d x + e in r[0..3], NaN for those that do not exist;
+ * complex pairs go to note_pair. */
+void monic_quartic_roots(realW b, realW c, realW d, realW e, realW *r, realW *lost)
 {
-    real shift = -b / 4, b2 = b * b;
-    real p = c - 3 * b2 / 8, q = d - b * c / 2 + b2 * b / 8;
-    real s = e - b * d / 4 + b2 * c / 16 - 3 * b2 * b2 / 256;
-    int n = 0;
-    real scale = fabs(p) + fabs(q) + fabs(s) + 1;
-    if (fabs(q) <= 64 * REAL_EPS * scale) {
-        /* Biquadratic: y^4 + p y^2 + s, y^2 = z. */
-        real z[2], zpair = NO_ROOT;
-        int nz = quadratic_roots(1, p, s, 0, z, &zpair);
-        for (int k = 0; k < nz; ++k) {
-            real y = sqrt_near_zero(z[k], scale);
-            if (!isnan(y)) { r[n++] = y + shift; r[n++] = -y + shift; }
-            else note_pair(shift, sqrt(-z[k]), lost);
+    const realW shift = -b / 4, b2 = b * b;
+    const realW p = c - 3 * b2 / 8, q = d - b * c / 2 + b2 * b / 8;
+    const realW s = e - b * d / 4 + b2 * c / 16 - 3 * b2 * b2 / 256;
+    const realW scale = fabs(p) + fabs(q) + fabs(s) + 1;
+    const maskW biquadratic = fabs(q) <= 64 * REAL_EPS * scale;
+    for (int k = 0; k < 4; ++k) r[k] = NAN;
+    if (ANY(biquadratic)) {
+        /* y^4 + p y^2 + s, y^2 = z. */
+        realW z[2], ignored = NO_ROOT;
+        quadratic_roots((realW)1, p, s, (realW)0, z, &ignored);
+        for (int k = 0; k < 2; ++k) {
+            const realW y = sqrt_near_zero(z[k], scale);
+            r[2 * k] = SELECT(r[2 * k], y + shift, biquadratic);
+            r[2 * k + 1] = SELECT(r[2 * k + 1], -y + shift, biquadratic);
+            note_pair(shift, sqrt(fabs(z[k])), biquadratic && z[k] < 0, lost);
         }
-        if (nz == 0) { /* z = -p/2 +- i zi: y = +-(x + i zi / (2x)), x = sqrt((|z| - p/2) / 2) */
-            real zi = (real)0.5 * sqrt(fmax(4 * s - p * p, (real)0));
-            real x = sqrt((real)0.5 * (hypot(p / 2, zi) - p / 2));
-            note_pair(x + shift, zi / (2 * x), lost);
-            note_pair(-x + shift, zi / (2 * x), lost);
-        }
-        return n;
+        /* z complex, -p/2 +- i zi: y = +-(x + i zi / (2x)), x = sqrt((|z| - p/2) / 2) */
+        const maskW complex_z = biquadratic && !(z[0] == z[0]);
+        const realW zi = (real)0.5 * sqrt(fmax(4 * s - p * p, (realW)0));
+        const realW x = sqrt((real)0.5 * (hypot(p / 2, zi) - p / 2));
+        note_pair(x + shift, zi / (2 * x), complex_z, lost);
+        note_pair(-x + shift, zi / (2 * x), complex_z, lost);
     }
-    /* Resolvent: m^3 + p m^2 + (p^2/4 - s) m - q^2/8 = 0 has a positive root m. */
-    real m3[3], ignored = NO_ROOT;
-    int nm = monic_cubic_roots(p, p * p / 4 - s, -q * q / 8, m3, &ignored);
-    real m = m3[0];
-    for (int k = 1; k < nm; ++k) m = fmax(m, m3[k]);
-    if (!(m > 0)) return 0;
-    real w = sqrt(2 * m);
-    /* y^4 + p y^2 + q y + s = (y^2 + w y + p/2 + m - q/(2w)) (y^2 - w y + p/2 + m + q/(2w)) */
-    real f[4] = {w, p / 2 + m - q / (2 * w), -w, p / 2 + m + q / (2 * w)};
-    refine_quadratic_factors(0, p, q, s, f);
-    real z[2];
-    int nz = quadratic_roots(1, f[0], f[1], shift, z, lost);
-    for (int k = 0; k < nz; ++k) r[n++] = z[k] + shift;
-    nz = quadratic_roots(1, f[2], f[3], shift, z, lost);
-    for (int k = 0; k < nz; ++k) r[n++] = z[k] + shift;
-    return n;
+    if (ANY(!biquadratic)) {
+        /* Resolvent: m^3 + p m^2 + (p^2/4 - s) m - q^2/8 = 0 has a positive root m. */
+        realW m3[3], ignored = NO_ROOT;
+        monic_cubic_roots(p, p * p / 4 - s, -q * q / 8, m3, &ignored);
+        const realW m = fmax(m3[0], fmax(m3[1], m3[2])); /* fmax ignores the NaN of a missing root */
+        const realW w = sqrt(2 * m);
+        /* y^4 + p y^2 + q y + s = (y^2 + w y + p/2 + m - q/(2w)) (y^2 - w y + p/2 + m + q/(2w)) */
+        realW f[4] = {w, p / 2 + m - q / (2 * w), -w, p / 2 + m + q / (2 * w)};
+        refine_quadratic_factors((realW)0, p, q, s, f);
+        realW z[4], lost_here = NO_ROOT;
+        quadratic_roots((realW)1, f[0], f[1], shift, z, &lost_here);
+        quadratic_roots((realW)1, f[2], f[3], shift, z + 2, &lost_here);
+        const maskW use = !biquadratic && m > 0;
+        for (int k = 0; k < 4; ++k) r[k] = SELECT(r[k], z[k], use);
+        *lost = SELECT(*lost, fmin(*lost, lost_here), use);
+    }
 }
 
-/* Whether the formulas' answer s stands: no complex pair near the axis comes before it (*lost*,
+/* Where the formulas' answer s stands: no complex pair near the axis comes before it (*lost*,
  * note_pair: for a miss, none in (0, 1]), and a root is zero within rounding or within tol of p's
  * zero by a Newton step. */
-bool trusted(const real *a, real s, real lost, real tol)
+maskW trusted(const realW *a, realW s, realW lost, real tol)
 {
-    if (lost < s) return false;
-    if (s == NO_ROOT) return true;
-    real dp, v = horner_with_derivative(a, DEG, s, &dp);
-    return zero_within_rounding(a, DEG, s) || fabs(v) <= fabs(dp) * tol;
+    realW dp;
+    const realW v = horner_with_derivative_lanes(a, DEG, s, &dp);
+    const maskW root = zero_within_rounding_lanes(a, DEG, s) || fabs(v) <= fabs(dp) * tol;
+    return !(lost < s) && (s == NO_ROOT || root);
 }
 
-/* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A leading coefficient that is
- * negligible against the others lowers the degree (rays along an asymptotic direction). */
-real first_root(const real *a, real tol)
+/* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. */
+realW first_root(const realW *a, real tol)
 {
-    real big = 0;
+    realW big = 0;
     for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
-    int degree = DEG;
-    while (degree > 0 && fabs(a[degree]) <= REAL_EPS * big) --degree;
-    real r[4], best = NO_ROOT, lost = NO_ROOT;
-    int n = 0;
-    if (degree == 1) {
-        r[0] = -a[0] / a[1];
-        n = 1;
-    } else if (degree == 2) {
-        n = quadratic_roots(a[2], a[1], a[0], 0, r, &lost);
-#if DEG >= 3
-    } else if (degree == 3) {
-        n = monic_cubic_roots(a[2] / a[3], a[1] / a[3], a[0] / a[3], r, &lost);
+    const maskW full_degree = fabs(a[DEG]) > REAL_EPS * big; /* else a lower degree: the fallback */
+    realW r[4], best = NO_ROOT, lost = NO_ROOT;
+    int n;
+#if DEG == 1
+    r[0] = -a[0] / a[1];
+    n = 1;
+#elif DEG == 2
+    quadratic_roots(a[2], a[1], a[0], (realW)0, r, &lost);
+    n = 2;
+#elif DEG == 3
+    monic_cubic_roots(a[2] / a[3], a[1] / a[3], a[0] / a[3], r, &lost);
+    n = 3;
+#else
+    monic_quartic_roots(a[3] / a[4], a[2] / a[4], a[1] / a[4], a[0] / a[4], r, &lost);
+    n = 4;
 #endif
-#if DEG >= 4
-    } else if (degree == 4) {
-        n = monic_quartic_roots(a[3] / a[4], a[2] / a[4], a[1] / a[4], a[0] / a[4], r, &lost);
-#endif
-    }
     for (int k = 0; k < n; ++k) consider_root(a, r[k], &best);
-    return trusted(a, best, lost, tol) ? best : fallback_first_root(a, tol);
+    const maskW fallback = !(full_degree && trusted(a, best, lost, tol));
+    if (ANY(fallback)) {
+        for (int i = 0; i < LANES; ++i) {
+            if (!LANE_INT(fallback, i)) continue;
+            real lane[DEG + 1];
+            for (int k = 0; k <= DEG; ++k) lane[k] = LANE(a[k], i);
+            LANE(best, i) = fallback_first_root(lane, tol);
+        }
+    }
+    return best;
 }

@@ -84,9 +84,12 @@ def test_certified_case_in_packets(packets, test, args):
 
 
 def test_a_solver_that_is_not_lane_generic_runs_lane_by_lane(packets):
-    """The product of two spheres with auto: the quadratic formula (closed, scalar) inside packets."""
-    assert "closed" not in LANE_SOLVERS
-    certified.test_a_product_of_two_spheres()
+    """The product of two spheres, with the Bernstein isolator (scalar) inside packets."""
+    assert "bernstein" not in LANE_SOLVERS
+    two = algcl.parse("(x^2 + y^2 + z^2 - 1) * ((x - 3/2)^2 + y^2 + z^2 - 1)")
+    r = certified.certify.through_ball(certified._rng("two spheres"), 1000, 1.8, (0.75, 0, 0))
+    c = certified.certify.compare(two, r.origins, r.directions, "bernstein", "double")
+    assert c.agreement >= certified.AGREEMENT and not c.failures(certified.RTOL, None, certified.CONDITION)
     assert packets
 
 
