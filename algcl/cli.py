@@ -256,7 +256,7 @@ def _compile(args) -> None:
 
     scene = load(args.surface, args.coefficients)
     s = scene.surface
-    solver = solver_for(args.solver, s.max_part_degree)
+    solver = solver_for(args.solver, s.max_part_degree, args.precision or "double")
     if args.kernel:  # as a plain render builds it on this device: in packets where it has vectors
         precision = args.precision or "double"
         print(program_source(s, solver, precision, lanes=lanes_for(context_for(args.device), precision)))

@@ -74,15 +74,20 @@ def lanes_for(context, precision: str) -> int:
     return max((w for w in TILES if w <= width), default=1)
 
 
-def solver_for(solver: str | None, degree: int) -> str:
-    """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree."""
+def solver_for(solver: str | None, degree: int, precision: str = "double") -> str:
+    """The concrete solver that *solver* ("auto" or a name) means for factors up to this degree
+    at this precision."""
     if solver in (None, "auto"):
-        # Every solver passes the certified suite's bars (docs/solvers.md), so this is speed: the
-        # closed forms up to degree 4 (in packets, where renders run, 1.05-1.4x Yuksel's chain on
-        # the quartics; one ray a work-item 0.85-0.95x), the paper's isolator above (where it and
-        # the chain are both lane-synchronous, neither is the faster everywhere:
-        # benchmarks/packets.py).
-        return "closed" if degree <= 4 else "descartes"
+        # Every solver passes the certified suite's bars in double (docs/solvers.md), so there this
+        # is speed: the closed forms up to degree 4 (in packets, where renders run, 1.05-1.4x
+        # Yuksel's chain on the quartics; one ray a work-item 0.85-0.95x), the paper's isolator
+        # above (where it and the chain are both lane-synchronous, neither is the faster
+        # everywhere: benchmarks/packets.py). In float the cubic and quartic formulas lose more
+        # (Steiner's random rays: 99.3% agreement against yuksel's 99.5% and descartes' 99.7%), so
+        # at degree 3-4 the chain, at 0.7-0.8x the speed.
+        if degree <= 2 or (degree <= 4 and precision != "float"):
+            return "closed"
+        return "yuksel" if degree <= 4 else "descartes"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")
     if degree > SOLVERS[solver]:
@@ -242,7 +247,7 @@ def program_source(surface: CompiledSurface, solver: str, precision: str,
     effects = effects or Effects()
     if lanes not in TILES or (lanes > 1 and not effects.packets):
         raise AlgclError(f"cannot trace {lanes} rays per work-item with effects: {effects.describe()}")
-    solver = solver_for(solver, surface.max_part_degree)
+    solver = solver_for(solver, surface.max_part_degree, precision)
     packets = f"; {lanes} rays per work-item" if lanes > 1 else ""
     header = f"/* algcl: {solver} solver, {precision} precision{packets}; effects: {effects.describe()} */\n"
     if precision == "double":

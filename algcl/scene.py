@@ -180,7 +180,7 @@ class Scene:
             raise AlgclError(f"the device '{name}' has no double precision; use --precision float")
         if lanes is None:
             lanes = lanes_for(context, precision) if (effects or Effects()).packets else 1
-        solver = solver_for(solver, self.surface.max_part_degree)
+        solver = solver_for(solver, self.surface.max_part_degree, precision)
         program = build_program(context, program_source(self.surface, solver, precision, effects, lanes))
         return context, program, solver, precision, lanes
 
