@@ -19,7 +19,9 @@ import numpy as np
 from .camera import Camera
 from .errors import AlgclError
 
-PIXELS_PER_LAUNCH = 1 << 16
+# A band a launch: big enough that launching costs little (16 bands of 64 Ki pixels took 10 ms more
+# than one band of a 1024x1024 frame), small enough that progress shows and Ctrl-C stops soon.
+PIXELS_PER_LAUNCH = 1 << 20
 MODES = ("shaded", "depth", "normals", "mask")
 CLIP_SHAPES = ("sphere", "box", "none")
 # The render pieces (kernels/*.cl), in program order; which of them a program holds: Effects.pieces.
@@ -184,14 +186,13 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     # Bands are whole rows of tiles: only the image's edges cut a tile.
     tile_x, tile_y = TILES[lanes]
     rows = max(1, PIXELS_PER_LAUNCH // width // tile_y) * tile_y
-    out = [cl.Buffer(context, cl.mem_flags.WRITE_ONLY, a[:rows].nbytes) for a in (rgba, depth, normal)]
     knl = kernel(program, "render")
     # Keep the input buffers referenced until the kernel is done: set_args does not.
     # (OpenCL has no empty buffers: a scene without lights or planes passes one unused value.)
     inputs = [_buffer(context, np.array(np.ravel(a) if len(a) else [0.0], dtype))
               for a in (cam, params, lights, material, planes)]
     knl.set_args(np.int32(width), np.int32(height), np.int32(0), inputs[0], inputs[1], dtype(tolerance),
-                 *inputs[2:], *out)
+                 *inputs[2:], None, None, None)
     bands = range(0, height, rows)
     if progress:
         from tqdm import tqdm
@@ -201,10 +202,20 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
         for row0 in bands:
             knl.set_arg(2, np.int32(row0))
             band = slice(row0, min(row0 + rows, height))
+            # The kernel writes into the host arrays themselves (a CPU device copies nothing; on
+            # 1024x1024 the copies were 5 ms of a frame); mapping them back makes the writes visible.
+            out = [cl.Buffer(context, cl.mem_flags.WRITE_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=a[band])
+                   for a in (rgba, depth, normal)]
+            for k, buf in enumerate(out):
+                knl.set_arg(9 + k, buf)
             tiles = (-(-width // tile_x), -(-(band.stop - band.start) // tile_y))
             cl.enqueue_nd_range_kernel(queue, knl, tiles, None)
-            for host, dev in zip((rgba, depth, normal), out):
-                cl.enqueue_copy(queue, host[band], dev)
+            for host, buf in zip((rgba, depth, normal), out):
+                shape = host[band].shape
+                view, _ = cl.enqueue_map_buffer(queue, buf, cl.map_flags.READ, 0, shape, host.dtype)
+                if not np.shares_memory(view, host):  # a device that kept its own copy
+                    host[band] = view
+                del view  # unmaps
             queue.finish()
     finally:
         queue.finish()  # a Ctrl-C between bands leaves no kernel running

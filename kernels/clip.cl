@@ -11,7 +11,7 @@ maskW clip_to_sphere(const realW *o, const realW *d, __global const real *centre
                      realW *t1)
 {
     realW a = 0, b = 0, c = -radius * radius;
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         realW oc = o[i] - centre[i];
         a += d[i] * d[i];
         b += d[i] * oc;
@@ -37,7 +37,7 @@ maskW clip_to_box(const realW *o, const realW *d, __global const real *centre,
 {
     realW lo = 0, hi = INFINITY;
     maskW inside = MASK_TRUE;
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         realW below = centre[i] - half_width[i] - o[i], above = centre[i] + half_width[i] - o[i];
         const maskW parallel = d[i] == 0; /* to this slab: inside it or not at all */
         inside = inside && !(parallel && (below > 0 || above < 0));
@@ -58,10 +58,10 @@ maskW clip_to_box(const realW *o, const realW *d, __global const real *centre,
 maskW clip_to_bound(const Scene *s, const realW *o, const realW *d, realW *t0, realW *t1)
 {
     realW oc[N], p[N];
-    for (int i = 0; i < N; ++i) oc[i] = o[i] - s->camera[CAM_CENTRE + i];
+    UNROLL for (int i = 0; i < N; ++i) oc[i] = o[i] - s->camera[CAM_CENTRE + i];
     const realW dd = dot_lanes(d, d);
     const realW tc = fmax(-dot_lanes(oc, d) / dd, (realW)0);
-    for (int i = 0; i < N; ++i) p[i] = o[i] + tc * d[i];
+    UNROLL for (int i = 0; i < N; ++i) p[i] = o[i] + tc * d[i];
     realW reach = root_bound(p, d, s->prm) * (1 + 16 * REAL_EPS);
     reach += (real)1e-3 * (reach + tc) + (real)1e-6 / sqrt(dd);
     *t0 = fmax(tc - reach, (realW)0);
@@ -76,7 +76,7 @@ maskW clip_to_bound(const Scene *s, const realW *o, const realW *d, realW *t0, r
 maskW cut_by_plane(const realW *o, const realW *d, __global const real *plane, realW *t0, realW *t1)
 {
     realW no = 0, nd = 0;
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         no += plane[i] * o[i];
         nd += plane[i] * d[i];
     }

@@ -13,6 +13,10 @@ typedef float real;
 #define LOST_PAIR_WIDTH 3e-4
 #define HIDDEN_ROOT_SPAN 3e-4
 #endif
+/* PoCL 3.0 unrolls no loop by itself; a loop over a count fixed when the program is built (N, DEG,
+ * LANES, 3 colours, ...) asks for it, so that its values stay in registers instead of an array on
+ * the stack (Kummer's render: 1.25x in double and in float). */
+#define UNROLL _Pragma("unroll")
 #define ZERO_SLACK 64 /* a value within ZERO_SLACK * REAL_EPS of its terms' size is zero */
 
 /* What a solver returns when the polynomial has no root in (0, 1]. */

@@ -80,6 +80,26 @@
 #define MASK_TRUE ((maskW)-1)
 #define MASK_FALSE ((maskW)0)
 
+/* A real's bit pattern as an unsigned integer of its width, per lane (cbrt_newton's first guess). */
+#ifdef REAL_DOUBLE
+#define BITS_TYPE ulong
+#define BITS_OF as_ulong
+#define REAL_FROM_BITS as_double
+#else
+#define BITS_TYPE uint
+#define BITS_OF as_uint
+#define REAL_FROM_BITS as_float
+#endif
+#if LANES == 1
+#define bitsW BITS_TYPE
+#define AS_BITSW BITS_OF
+#define FROM_BITSW REAL_FROM_BITS
+#else
+#define bitsW VECTOR(BITS_TYPE, LANES)
+#define AS_BITSW VECTOR(BITS_OF, LANES)
+#define FROM_BITSW VECTOR(REAL_FROM_BITS, LANES)
+#endif
+
 /* common.cl's polynomial helpers on lanes (the scalar ones stay for the solvers that are not
  * lane-generic). */
 realW horner_lanes(const realW *a, int degree, realW s) HORNER(realW)
@@ -155,14 +175,14 @@ realW hidden_double_root_lanes(const realW *a, int degree, realW lo, realW hi, r
 realW load_lanes(__global const real *p, size_t first, int stride)
 {
     realW v;
-    for (int j = 0; j < LANES; ++j) LANE(v, j) = p[(first + j) * stride];
+    UNROLL for (int j = 0; j < LANES; ++j) LANE(v, j) = p[(first + j) * stride];
     return v;
 }
 
 /* ... and back. */
 void store_lanes(__global real *p, size_t first, int stride, realW v)
 {
-    for (int j = 0; j < LANES; ++j) p[(first + j) * stride] = LANE(v, j);
+    UNROLL for (int j = 0; j < LANES; ++j) p[(first + j) * stride] = LANE(v, j);
 }
 
 /* x^n for a whole n >= 0, by repeated squaring: exact for n <= 2 and within about (2 log2 n) ulps
@@ -177,10 +197,61 @@ realW pow_int(realW x, int n)
 }
 
 
+/* The real cube root (PoCL's cbrt: 60 ns a call): a first guess from the exponent bits (the bit
+ * pattern divided by 3 plus a constant, W. Kahan's trick: within 3.5% of the root), then Newton
+ * steps y -= (y^3 - |x|) / (3 y^2), each squaring the relative error, every lane at once. Error
+ * measured over 4e5 normal arguments of both signs in 1e-30..1e30 (double) and 1e-12..1e12 (float):
+ * at most 0.8 ulp after 4 steps in double and 0.75 ulp after 3 in float (one fewer step: 4600 ulp
+ * and 9 ulp). Zero, infinities and NaN come back as they are; subnormal arguments get a worse first
+ * guess and are not covered by the bound. */
+#ifdef REAL_DOUBLE
+#define CBRT_STEPS 4
+#define CBRT_MAGIC 0x2a9f7893782da1ceUL
+#else
+#define CBRT_STEPS 3
+#define CBRT_MAGIC 709958130u
+#endif
+realW cbrt_newton(realW x)
+{
+    const realW a = fabs(x);
+    realW y = FROM_BITSW(AS_BITSW(a) / 3 + CBRT_MAGIC);
+    UNROLL for (int it = 0; it < CBRT_STEPS; ++it) y -= (y * y * y - a) / (3 * y * y);
+    return SELECT(SELECT(y, -y, x < 0), x, a == 0 || !isfinite(a));
+}
+
+/* cos(acos(x) / 3) for x in [-1, 1], the trigonometric form of a cubic's largest root, without
+ * PoCL's acos and cos (40 and 50 ns a double4 call). With s = sqrt((1 + x) / 2) it is
+ * cos(2/3 acos(s)), analytic on [0, 1]: 1/2 + s q(s) with q of degree 7 (a least-squares Chebyshev
+ * fit; exact at x = -1) is within 3.4e-8 of it. In double one Newton step on the triple-angle
+ * equation 4c^3 - 3c = x follows: the result is within 1.6e-15 + 2 eps / (12c^2 - 3) of the true
+ * value, the second term being how far moving x by a few ulps moves c. It matters only near x = -1,
+ * where that equation has a double root (the cubic's two larger roots meet), and there the cubic's
+ * own coefficients' rounding moves its roots as far. In float the polynomial alone, within
+ * 1.2e-7 (a step would add rounding there). Measured on the device at 4e4 points, half of them
+ * within 0.1 of x = -1 (tests/test_packets.py). */
+realW cos_third_acos(realW x)
+{
+    const realW s = sqrt((real)0.5 + (real)0.5 * x);
+    realW q = (real)-0.0008613709217848487;
+    q = q * s + (real)0.0045527554578712395;
+    q = q * s + (real)-0.011625096610662246;
+    q = q * s + (real)0.020709542138880713;
+    q = q * s + (real)-0.03241300321767934;
+    q = q * s + (real)0.05339459960891294;
+    q = q * s + (real)-0.11110768344579433;
+    q = q * s + (real)0.5773502237213514;
+    realW c = (real)0.5 + s * q;
+#ifdef REAL_DOUBLE
+    const realW slope = 12 * c * c - 3;
+    c = SELECT(c, c - (4 * c * c * c - 3 * c - x) / slope, slope > 0);
+#endif
+    return c;
+}
+
 realW dot_lanes(const realW *a, const realW *b)
 {
     realW s = 0;
-    for (int i = 0; i < N; ++i) s += a[i] * b[i];
+    UNROLL for (int i = 0; i < N; ++i) s += a[i] * b[i];
     return s;
 }
 #endif

@@ -13,7 +13,7 @@
 /* to[k] = from[k] in the lanes of m, k < 3. */
 void select3(realW *to, const realW *from, maskW m)
 {
-    for (int k = 0; k < 3; ++k) to[k] = SELECT(to[k], from[k], m);
+    UNROLL for (int k = 0; k < 3; ++k) to[k] = SELECT(to[k], from[k], m);
 }
 
 /* One ray from the eye through the image point (u, v): its colour (rgb), the distance to its first
@@ -22,7 +22,7 @@ void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, real
 {
     const bool perspective = s->camera[CAM_PERSPECTIVE] != 0;
     realW o[N], d[N];
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         realW q = s->camera[CAM_R + i] + u * s->camera[CAM_U + i] + v * s->camera[CAM_V + i];
         o[i] = perspective ? (realW)s->camera[CAM_E + i] : q;
         d[i] = perspective ? q - s->camera[CAM_E + i] : (realW)s->camera[CAM_D + i];
@@ -34,18 +34,18 @@ void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, real
     if (ANY(inside))
         t = SELECT(t, first_hit(o, d, t0, SELECT(t0, t1, inside), s->prm, s->tol, &part), inside);
     *dist = t * sqrt(dot_lanes(d, d));
-    for (int k = 0; k < 3; ++k) nrm[k] = 0;
+    UNROLL for (int k = 0; k < 3; ++k) nrm[k] = 0;
 #if MODE_SHADED
-    for (int c = 0; c < 3; ++c) rgb[c] = s->material[M_BACKGROUND + c];
+    UNROLL for (int c = 0; c < 3; ++c) rgb[c] = s->material[M_BACKGROUND + c];
 #endif
 #if !MODE_SHADED
-    for (int c = 0; c < 3; ++c) rgb[c] = 0;
+    UNROLL for (int c = 0; c < 3; ++c) rgb[c] = 0;
 #endif
     const maskW hit = isfinite(t);
     if (ANY(hit)) {
         realW x[N], colour[3], normal[3];
         const realW at = SELECT((realW)0, t, hit); /* a missing lane shades its origin, unseen */
-        for (int i = 0; i < N; ++i) x[i] = o[i] + at * d[i];
+        UNROLL for (int i = 0; i < N; ++i) x[i] = o[i] + at * d[i];
 #if MODE_SHADED
         maskW front;
         surface_colour(s, x, d, part, t, colour, normal, &front);
@@ -62,23 +62,23 @@ void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, real
         realW view[3];
         facing_normal(s, x, d, part, normal, view);
         select3(nrm, normal, hit);
-        for (int c = 0; c < 3; ++c) colour[c] = (real)0.5 + (real)0.5 * nrm[c];
+        UNROLL for (int c = 0; c < 3; ++c) colour[c] = (real)0.5 + (real)0.5 * nrm[c];
         select3(rgb, colour, hit);
 #endif
 #if MODE_DEPTH
         /* Near is white, far black. */
         const real near = s->material[M_DEPTH_RANGE], far = s->material[M_DEPTH_RANGE + 1];
-        for (int c = 0; c < 3; ++c) colour[c] = clamp((far - *dist) / (far - near), (real)0, (real)1);
+        UNROLL for (int c = 0; c < 3; ++c) colour[c] = clamp((far - *dist) / (far - near), (real)0, (real)1);
         select3(rgb, colour, hit);
 #endif
 #if MODE_MASK
-        for (int c = 0; c < 3; ++c) rgb[c] = SELECT(rgb[c], (realW)1, hit);
+        UNROLL for (int c = 0; c < 3; ++c) rgb[c] = SELECT(rgb[c], (realW)1, hit);
 #endif
     }
 #if CLIP_SURFACE
     /* The clip region's boundary where the ray enters it, a film over everything behind. */
     const maskW entered = inside && t0 > 0;
-    for (int c = 0; c < 3; ++c)
+    UNROLL for (int c = 0; c < 3; ++c)
         rgb[c] += SELECT((realW)0, s->material[M_CLIP_OPACITY] * (s->material[M_CLIP_COLOUR + c] - rgb[c]),
                          entered);
 #endif
@@ -105,14 +105,14 @@ realW supersample(const Scene *s, uintW px, uintW py, int width, int height, rea
 {
     realW hits = 0;
     *dist = INFINITY;
-    for (int c = 0; c < 3; ++c) rgb[c] = nrm[c] = 0;
+    UNROLL for (int c = 0; c < 3; ++c) rgb[c] = nrm[c] = 0;
     for (int k = 0; k < AA * AA; ++k) {
         const realW fx = (k % AA + jitter(px, py, 2 * k)) / AA;
         const realW fy = (k / AA + jitter(px, py, 2 * k + 1)) / AA;
         realW c[3], t, n[3];
         const realW u = (2 * (TO_REALW(px) + fx)) / width - 1, v = 1 - (2 * (TO_REALW(py) + fy)) / height;
         primary_ray(s, u, v, c, &t, n);
-        for (int j = 0; j < 3; ++j) rgb[j] += c[j] / (AA * AA);
+        UNROLL for (int j = 0; j < 3; ++j) rgb[j] += c[j] / (AA * AA);
         hits += SELECT((realW)0, (realW)1, isfinite(t));
         const maskW nearer = t < *dist;
         *dist = SELECT(*dist, t, nearer);
@@ -144,13 +144,13 @@ __kernel void render(int width, int height, int row0, __global const real *camer
     primary_ray(&s, u, v, rgb, &dist, nrm);
     const realW coverage = SELECT((realW)0, (realW)1, isfinite(dist));
 #endif
-    for (int i = 0; i < LANES; ++i) {
+    UNROLL for (int i = 0; i < LANES; ++i) {
         const int x = x0 + i % TILE_X, y = y0 + i / TILE_X;
         if (x >= width || row0 + y >= height) continue; /* a tile cut by the image's edge */
         const size_t pixel = (size_t)y * width + x; /* within this band's buffers */
-        for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)LANE(rgb[c], i);
+        UNROLL for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)LANE(rgb[c], i);
         rgba[4 * pixel + 3] = (float)LANE(coverage, i);
         depth[pixel] = (float)LANE(dist, i);
-        for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)LANE(nrm[c], i);
+        UNROLL for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)LANE(nrm[c], i);
     }
 }

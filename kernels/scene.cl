@@ -52,9 +52,9 @@ typedef struct {
 /* The coordinates of v in the orthonormal basis B (3 rows of N). */
 void to_flat(__global const real *B, const realW *v, realW *out)
 {
-    for (int k = 0; k < 3; ++k) {
+    UNROLL for (int k = 0; k < 3; ++k) {
         realW s = 0;
-        for (int i = 0; i < N; ++i) s += B[k * N + i] * v[i];
+        UNROLL for (int i = 0; i < N; ++i) s += B[k * N + i] * v[i];
         out[k] = s;
     }
 }
@@ -76,10 +76,10 @@ maskW facing_normal(const Scene *s, const realW *x, const realW *d, intW part, r
     to_flat(B, g_n, g);
     to_flat(B, d, view);
     const realW dlen = sqrt(dot_lanes(d, d));
-    for (int k = 0; k < 3; ++k) view[k] /= -dlen;
+    UNROLL for (int k = 0; k < 3; ++k) view[k] /= -dlen;
     const realW glen = sqrt(dot3(g, g));
     const maskW front = dot3(g, view) >= 0, regular = glen > 0 && isfinite(glen);
-    for (int k = 0; k < 3; ++k)
+    UNROLL for (int k = 0; k < 3; ++k)
         nrm[k] = SELECT(view[k], SELECT(-g[k], g[k], front) / glen, regular);
     return front;
 }

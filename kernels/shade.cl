@@ -11,7 +11,7 @@ void add_light(const realW *L, __global const real *c, const realW *nrm, const r
                realW *diffuse, realW *specular)
 {
     realW ln = 0, hn = 0, hh = 0;
-    for (int k = 0; k < 3; ++k) {
+    UNROLL for (int k = 0; k < 3; ++k) {
         realW h = L[k] + view[k];
         ln += L[k] * nrm[k];
         hn += h * nrm[k];
@@ -21,7 +21,7 @@ void add_light(const realW *L, __global const real *c, const realW *nrm, const r
     if (ANY(lit)) {
         const realW highlight = SELECT((realW)0, pow_int(hn / sqrt(hh), shininess), lit && hn > 0);
         ln = SELECT((realW)0, ln, lit);
-        for (int k = 0; k < 3; ++k) {
+        UNROLL for (int k = 0; k < 3; ++k) {
             diffuse[k] += c[k] * ln;
             specular[k] += c[k] * highlight;
         }
@@ -56,7 +56,7 @@ maskW on_curve(const Scene *s, const realW *x, const realW *nrm, const realW *vi
     __global const real *B = s->camera + CAM_BASIS;
     const realW reach = s->camera[CAM_PERSPECTIVE] != 0 ? path : (realW)1;
     realW U[N], V[N], du[3], dv[3];
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         U[i] = s->camera[CAM_U + i];
         V[i] = s->camera[CAM_V + i];
     }
@@ -64,7 +64,7 @@ maskW on_curve(const Scene *s, const realW *x, const realW *nrm, const realW *vi
     to_flat(B, V, dv);
     const realW nv = dot3(nrm, view);
     const realW su = dot3(nrm, du) / nv, sv = dot3(nrm, dv) / nv;
-    for (int k = 0; k < 3; ++k) {
+    UNROLL for (int k = 0; k < 3; ++k) {
         du[k] = reach * s->material[M_PIXEL] * (du[k] - su * view[k]);
         dv[k] = reach * s->material[M_PIXEL + 1] * (dv[k] - sv * view[k]);
     }
@@ -73,7 +73,7 @@ maskW on_curve(const Scene *s, const realW *x, const realW *nrm, const realW *vi
     for (int k = 0; k < CURVES; ++k) {
         __global const real *plane = s->planes + (CUT_PLANES + k) * PLANE_SIZE;
         realW n_n[N], n[3];
-        for (int i = 0; i < N; ++i) n_n[i] = plane[i];
+        UNROLL for (int i = 0; i < N; ++i) n_n[i] = plane[i];
         to_flat(B, n_n, n);
         const realW f = dot_lanes(n_n, x) - plane[N], fu = dot3(n, du), fv = dot3(n, dv);
         on = on || f * f <= band * band * (fu * fu + fv * fv);
@@ -92,19 +92,19 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
     *front = facing_normal(s, x, d, part, nrm, view);
     const int shininess = (int)s->material[M_SHININESS];
     realW diffuse[3], specular[3];
-    for (int k = 0; k < 3; ++k) {
+    UNROLL for (int k = 0; k < 3; ++k) {
         diffuse[k] = s->material[M_AMBIENT];
         specular[k] = 0;
     }
 #if DIR_LIGHTS
-    for (int l = 0; l < DIR_LIGHTS; ++l) {
+    UNROLL for (int l = 0; l < DIR_LIGHTS; ++l) {
         __global const real *light = s->lights + l * LIGHT_SIZE;
         realW L_n[N], L[3];
-        for (int i = 0; i < N; ++i) L_n[i] = light[i];
+        UNROLL for (int i = 0; i < N; ++i) L_n[i] = light[i];
         to_flat(B, L_n, L);
         /* An n-dimensional light seen from within the flat: its direction there, full strength. */
         const realW Llen = sqrt(dot3(L, L));
-        for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
+        UNROLL for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
 #if SHADOWS
         if (in_shadow(s, x, part, nrm, L, INFINITY)) continue;
 #endif
@@ -112,26 +112,26 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
     }
 #endif
 #if POINT_LIGHTS
-    for (int l = 0; l < POINT_LIGHTS; ++l) {
+    UNROLL for (int l = 0; l < POINT_LIGHTS; ++l) {
         __global const real *light = s->lights + (DIR_LIGHTS + l) * LIGHT_SIZE;
         realW L_n[N], L[3];
-        for (int i = 0; i < N; ++i) L_n[i] = light[i] - x[i];
+        UNROLL for (int i = 0; i < N; ++i) L_n[i] = light[i] - x[i];
         /* Towards the light's place seen in the flat; no fall-off with distance. */
         to_flat(B, L_n, L);
         const realW Llen = sqrt(dot3(L, L));
 #if SHADOWS
         if (in_shadow(s, x, part, nrm, L, 1)) continue; /* unnormalised, L reaches the light at 1 */
 #endif
-        for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
+        UNROLL for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
         add_light(L, light + N, nrm, view, shininess, diffuse, specular);
     }
 #endif
-    for (int c = 0; c < 3; ++c) {
+    UNROLL for (int c = 0; c < 3; ++c) {
         const realW colour = SELECT((realW)s->material[M_BACK + c], (realW)s->material[M_FRONT + c], *front);
         rgb[c] = colour * diffuse[c] + s->material[M_SPECULAR] * specular[c];
     }
 #if CURVES
     const maskW curve = on_curve(s, x, nrm, view, path);
-    for (int c = 0; c < 3; ++c) rgb[c] = SELECT(rgb[c], (realW)s->material[M_CURVE_COLOUR + c], curve);
+    UNROLL for (int c = 0; c < 3; ++c) rgb[c] = SELECT(rgb[c], (realW)s->material[M_CURVE_COLOUR + c], curve);
 #endif
 }

@@ -7,7 +7,8 @@
  * quadratics through the resolvent cubic's largest root, then refined by Newton's method on the
  * factors' coefficients until the product matches the quartic (the backward-stable step of Orellana
  * & De Michele, ACM TOMS 46(2), 2020, Algorithm 1010), and each quadratic solved in its stable form.
- * Each candidate is polished by Newton steps that must lower |p|; the smallest in (0, 1] wins.
+ * Each candidate is polished by Newton steps that must lower |p|; the smallest in (0, 1] wins (NaN,
+ * a root that does not exist, never does).
  * Rounding can push a double root's discriminant just below zero (a ray tangent to the surface);
  * values within a few ulps of zero count as zero so such hits are kept.
  *
@@ -28,23 +29,31 @@
 #error "the closed-form solver handles degree <= 4"
 #endif
 
-/* Newton steps from s, each kept only where it lowers |p| (common.cl's polish_root, in step). */
-realW polished(const realW *a, realW s)
+/* Newton steps from each candidate r[0..DEG-1], each kept only where it lowers |p| (common.cl's
+ * polish_root, in step). The candidates go side by side through Horner's rule, so that their chains
+ * of multiply-adds overlap (one candidate after another, each step waits on the one before). */
+void polish_candidates(const realW *a, realW *r)
 {
-    for (int it = 0; it < 2; ++it) {
-        realW dp;
-        const realW v = horner_with_derivative_lanes(a, DEG, s, &dp);
-        const realW next = s - v / dp;
-        s = SELECT(s, next, dp != 0 && v != 0 && fabs(horner_lanes(a, DEG, next)) < fabs(v));
+    UNROLL for (int it = 0; it < 2; ++it) {
+        realW v[DEG], dv[DEG], next[DEG], w[DEG];
+        UNROLL for (int k = 0; k < DEG; ++k) {
+            v[k] = a[DEG];
+            dv[k] = 0;
+        }
+        for (int j = DEG - 1; j >= 0; --j)
+            UNROLL for (int k = 0; k < DEG; ++k) {
+                dv[k] = dv[k] * r[k] + v[k];
+                v[k] = v[k] * r[k] + a[j];
+            }
+        UNROLL for (int k = 0; k < DEG; ++k) {
+            next[k] = r[k] - v[k] / dv[k];
+            w[k] = a[DEG];
+        }
+        for (int j = DEG - 1; j >= 0; --j)
+            UNROLL for (int k = 0; k < DEG; ++k) w[k] = w[k] * next[k] + a[j];
+        UNROLL for (int k = 0; k < DEG; ++k)
+            r[k] = SELECT(r[k], next[k], dv[k] != 0 && v[k] != 0 && fabs(w[k]) < fabs(v[k]));
     }
-    return s;
-}
-
-/* Keep the smallest candidate in (0, 1] (NaN, a root that does not exist, never is). */
-void consider_root(const realW *a, realW s, realW *best)
-{
-    s = polished(a, s);
-    *best = SELECT(*best, s, s > 0 && s <= 1 && s < *best);
 }
 
 /* sqrt that treats tiny negative arguments (rounding of a zero) as zero; negative: NaN. */
@@ -72,13 +81,6 @@ void quadratic_roots(realW c2, realW c1, realW c0, realW shift, realW *r, realW 
     r[1] = SELECT(r[0], c0 / h + shift, h != 0);
 }
 
-/* The real cube root, lane by lane (kernels/maths.cl's cbrt_newton: PoCL's cbrt is 60 ns). */
-realW cbrt_lanes(realW x)
-{
-    for (int i = 0; i < LANES; ++i) LANE(x, i) = cbrt_newton(LANE(x, i));
-    return x;
-}
-
 /* The real roots of x^3 + b x^2 + c x + d in r[0..2], NaN for those that do not exist; the complex
  * pair of a one-real-root cubic goes to note_pair. */
 void monic_cubic_roots(realW b, realW c, realW d, realW *r, realW *lost)
@@ -86,22 +88,26 @@ void monic_cubic_roots(realW b, realW c, realW d, realW *r, realW *lost)
     const realW p = c - b * b / 3, q = 2 * b * b * b / 27 - b * c / 3 + d, shift = -b / 3;
     const realW disc = q * q / 4 + p * p * p / 27, scale = q * q / 4 + fabs(p * p * p / 27);
     const maskW one = disc > 64 * REAL_EPS * scale || p == 0;
-    for (int k = 0; k < 3; ++k) r[k] = NAN;
+    UNROLL for (int k = 0; k < 3; ++k) r[k] = NAN;
     if (ANY(one)) {
         /* One real root t = u + v, u^3 = -q/2 - sign(q) sqrt(disc) (no cancellation), v = -p/(3u). */
         const realW sq = sqrt(fmax(disc, (realW)0));
-        const realW u = cbrt_lanes(-q / 2 - SELECT(sq, -sq, q < 0));
+        const realW u = cbrt_newton(-q / 2 - SELECT(sq, -sq, q < 0));
         const realW v = SELECT((realW)0, -p / (3 * u), u != 0);
         const realW t = SELECT(u + v, -q / (u * u + p / 3 + v * v), p >= 0 && u != 0);
         r[0] = SELECT(r[0], t + shift, one);
         note_pair(-t / 2 + shift, (real)0.8660254037844386 * fabs(u - v), one, lost); /* sqrt(3)/2 */
     }
     if (ANY(!one)) {
-        /* Three real roots (or a double one): trigonometric form. */
+        /* Three real roots (or a double one): trigonometric form, m cos(theta - 2 pi k / 3) with
+         * cos(theta) = cos(acos(x) / 3) (lanes.cl, no trigonometric builtins) and theta in
+         * [0, pi / 3]; r[0] is the largest. */
         const realW m = 2 * sqrt(fmax(-p / 3, (realW)0));
-        const realW theta = acos(clamp(3 * q / (p * m), (realW)-1, (realW)1)) / 3;
-        const real third = 2.0943951023931957; /* 2 pi / 3 */
-        for (int k = 0; k < 3; ++k) r[k] = SELECT(m * cos(theta - k * third) + shift, r[k], one);
+        const realW c = cos_third_acos(fmin(fmax(3 * q / (p * m), (realW)-1), (realW)1));
+        const realW sn = (real)0.8660254037844386 * sqrt(fmax(1 - c * c, (realW)0)); /* sqrt(3)/2 sin */
+        r[0] = SELECT(m * c + shift, r[0], one);
+        r[1] = SELECT(m * (sn - c / 2) + shift, r[1], one);
+        r[2] = SELECT(m * (-sn - c / 2) + shift, r[2], one);
     }
 }
 
@@ -127,7 +133,7 @@ void refine_quadratic_factors(realW b, realW c, realW d, realW e, realW *f)
     realW size = factor_residual(b, c, d, e, f, res);
     const realW good = 4 * REAL_EPS * (fabs(b) + fabs(c) + fabs(d) + fabs(e));
     maskW active = size > good; /* most rays: no step needed */
-    for (int it = 0; it < 4 && ANY(active); ++it) {
+    UNROLL for (int it = 0; it < 4 && ANY(active); ++it) {
         /* Rows of J | -res: [1 0 1 0], [f2 1 f0 1], [f3 f2 f1 f0], [0 f3 0 f1]. Eliminate the first
          * two columns, then solve for (df2, df3) by Cramer's rule and substitute back. */
         const realW r0 = -res[0], r1 = -res[1] - f[2] * r0, g = f[0] - f[2];
@@ -139,7 +145,7 @@ void refine_quadratic_factors(realW b, realW c, realW d, realW e, realW *f)
         realW next[4] = {f[0] + df0, f[1] + df1, f[2] + df2, f[3] + df3}, next_res[4];
         const realW next_size = factor_residual(b, c, d, e, next, next_res);
         const maskW better = active && next_size < size;
-        for (int k = 0; k < 4; ++k) {
+        UNROLL for (int k = 0; k < 4; ++k) {
             f[k] = SELECT(f[k], next[k], better);
             res[k] = SELECT(res[k], next_res[k], better);
         }
@@ -157,12 +163,12 @@ void monic_quartic_roots(realW b, realW c, realW d, realW e, realW *r, realW *lo
     const realW s = e - b * d / 4 + b2 * c / 16 - 3 * b2 * b2 / 256;
     const realW scale = fabs(p) + fabs(q) + fabs(s) + 1;
     const maskW biquadratic = fabs(q) <= 64 * REAL_EPS * scale;
-    for (int k = 0; k < 4; ++k) r[k] = NAN;
+    UNROLL for (int k = 0; k < 4; ++k) r[k] = NAN;
     if (ANY(biquadratic)) {
         /* y^4 + p y^2 + s, y^2 = z. */
         realW z[2], ignored = NO_ROOT;
         quadratic_roots((realW)1, p, s, (realW)0, z, &ignored);
-        for (int k = 0; k < 2; ++k) {
+        UNROLL for (int k = 0; k < 2; ++k) {
             const realW y = sqrt_near_zero(z[k], scale);
             r[2 * k] = SELECT(r[2 * k], y + shift, biquadratic);
             r[2 * k + 1] = SELECT(r[2 * k + 1], -y + shift, biquadratic);
@@ -188,7 +194,7 @@ void monic_quartic_roots(realW b, realW c, realW d, realW e, realW *r, realW *lo
         quadratic_roots((realW)1, f[0], f[1], shift, z, &lost_here);
         quadratic_roots((realW)1, f[2], f[3], shift, z + 2, &lost_here);
         const maskW use = !biquadratic && m > 0;
-        for (int k = 0; k < 4; ++k) r[k] = SELECT(r[k], z[k], use);
+        UNROLL for (int k = 0; k < 4; ++k) r[k] = SELECT(r[k], z[k], use);
         *lost = SELECT(*lost, fmin(*lost, lost_here), use);
     }
 }
@@ -208,30 +214,26 @@ maskW trusted(const realW *a, realW s, realW lost, real tol)
 realW first_root(const realW *a, real tol)
 {
     realW big = 0;
-    for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
+    UNROLL for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
     const maskW full_degree = fabs(a[DEG]) > REAL_EPS * big; /* else a lower degree: the fallback */
     realW r[4], best = NO_ROOT, lost = NO_ROOT;
-    int n;
 #if DEG == 1
     r[0] = -a[0] / a[1];
-    n = 1;
 #elif DEG == 2
     quadratic_roots(a[2], a[1], a[0], (realW)0, r, &lost);
-    n = 2;
 #elif DEG == 3
     monic_cubic_roots(a[2] / a[3], a[1] / a[3], a[0] / a[3], r, &lost);
-    n = 3;
 #else
     monic_quartic_roots(a[3] / a[4], a[2] / a[4], a[1] / a[4], a[0] / a[4], r, &lost);
-    n = 4;
 #endif
-    for (int k = 0; k < n; ++k) consider_root(a, r[k], &best);
+    polish_candidates(a, r);
+    UNROLL for (int k = 0; k < DEG; ++k) best = SELECT(best, r[k], r[k] > 0 && r[k] <= 1 && r[k] < best);
     const maskW fallback = !(full_degree && trusted(a, best, lost, tol));
     if (ANY(fallback)) {
-        for (int i = 0; i < LANES; ++i) {
+        UNROLL for (int i = 0; i < LANES; ++i) {
             if (!LANE_INT(fallback, i)) continue;
             real lane[DEG + 1];
-            for (int k = 0; k <= DEG; ++k) lane[k] = LANE(a[k], i);
+            UNROLL for (int k = 0; k <= DEG; ++k) lane[k] = LANE(a[k], i);
             LANE(best, i) = fallback_first_root(lane, tol);
         }
     }

@@ -16,7 +16,7 @@
 /* p(x) <- p(x + 1) in place: n(n+1)/2 additions (Taylor shift by 1). */
 void taylor_shift1(realW *c)
 {
-    for (int i = 0; i < DEG; ++i)
+    UNROLL for (int i = 0; i < DEG; ++i)
         for (int j = DEG - 1; j >= i; --j)
             c[j] += c[j + 1];
 }
@@ -25,7 +25,7 @@ void taylor_shift1(realW *c)
 intW descartes_variations(const realW *q)
 {
     realW b[DEG + 1];
-    for (int k = 0; k <= DEG; ++k)
+    UNROLL for (int k = 0; k <= DEG; ++k)
         b[k] = q[DEG - k];
     taylor_shift1(b);
     return sign_variations_lanes(b, DEG);
@@ -35,10 +35,10 @@ intW descartes_variations(const realW *q)
 void normalize_by_power_of_two(realW *q)
 {
     realW big = 0;
-    for (int k = 0; k <= DEG; ++k)
+    UNROLL for (int k = 0; k <= DEG; ++k)
         big = fmax(big, fabs(q[k]));
     const exponentW e = ilogb(SELECT((realW)1, big, big > 0)); /* a zero q stays as it is */
-    for (int k = 0; k <= DEG; ++k)
+    UNROLL for (int k = 0; k <= DEG; ++k)
         q[k] = ldexp(q[k], -e);
 }
 
@@ -57,7 +57,7 @@ realW first_root(const realW *a, real tol)
     int max_level = 0;
     while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
 
-    for (int k = 0; k <= DEG; ++k) q[k] = a[k];
+    UNROLL for (int k = 0; k <= DEG; ++k) q[k] = a[k];
     normalize_by_power_of_two(q);
     const maskW at_one = horner_lanes(q, DEG, 1) == 0 && q[0] != 0 && descartes_variations(q) == 0;
     realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
@@ -90,19 +90,19 @@ realW first_root(const realW *a, real tol)
         const maskW bisect = active && v > 1;
         if (ANY(bisect)) {
             realW left[DEG + 1], right[DEG + 1], scale = 1;
-            for (int k = 0; k <= DEG; ++k, scale *= (real)0.5) left[k] = q[k] * scale;
+            UNROLL for (int k = 0; k <= DEG; ++k, scale *= (real)0.5) left[k] = q[k] * scale;
             normalize_by_power_of_two(left);
-            for (int k = 0; k <= DEG; ++k) right[k] = left[k];
+            UNROLL for (int k = 0; k <= DEG; ++k) right[k] = left[k];
             taylor_shift1(right);
-            for (int i = 0; i < LANES; ++i) {
+            UNROLL for (int i = 0; i < LANES; ++i) {
                 if (!LANE_INT(bisect, i)) continue;
                 const int t = LANE_INT(top, i);
-                for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
+                UNROLL for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
                 LANE(stack_pos[t], i) = 2 * LANE(pos, i) + 1;
                 LANE(stack_width[t], i) = (real)0.5 * LANE(width, i);
                 LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
             }
-            for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], bisect);
+            UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], bisect);
             top = SELECT(top, top + 1, bisect);
             pos = SELECT(pos, 2 * pos, bisect);
             width = SELECT(width, (real)0.5 * width, bisect);
@@ -114,10 +114,10 @@ realW first_root(const realW *a, real tol)
         const maskW pop = next && top > 0;
         if (ANY(pop)) {
             top = SELECT(top, top - 1, pop);
-            for (int i = 0; i < LANES; ++i) {
+            UNROLL for (int i = 0; i < LANES; ++i) {
                 if (!LANE_INT(pop, i)) continue;
                 const int t = LANE_INT(top, i);
-                for (int k = 0; k <= DEG; ++k) LANE(q[k], i) = LANE(stack[t][k], i);
+                UNROLL for (int k = 0; k <= DEG; ++k) LANE(q[k], i) = LANE(stack[t][k], i);
                 LANE(pos, i) = LANE(stack_pos[t], i);
                 LANE(width, i) = LANE(stack_width[t], i);
                 LANE_INT(level, i) = LANE_INT(stack_level[t], i);

@@ -12,7 +12,7 @@ realW first_hit(const realW *o, const realW *d, realW t0, realW t1, __global con
     const maskW live = t1 > t0;
     t0 = SELECT((realW)0, t0, live);
     const realW w = SELECT((realW)0, t1 - t0, live);
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         os[i] = o[i] + t0 * d[i];
         ds[i] = w * d[i];
     }
@@ -24,7 +24,7 @@ realW first_hit(const realW *o, const realW *d, realW t0, realW t1, __global con
 realW root_bound(const realW *o, const realW *d, __global const real *prm)
 {
     realW a[MAXDEG + 1], bound = 0;
-    for (int part = 0; part < NPARTS; ++part) {
+    UNROLL for (int part = 0; part < NPARTS; ++part) {
         const int n = surface_coefficients(part, o, d, prm, a);
         /* Over each lane's own degree m: its highest non-zero coefficient. */
         maskW higher = MASK_FALSE;
@@ -49,7 +49,7 @@ __kernel void intersect(__global const real *origins, __global const real *direc
 {
     const size_t ray = get_global_id(0) * LANES;
     realW o[N], d[N];
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         o[i] = load_lanes(origins + i, ray, N);
         d[i] = load_lanes(directions + i, ray, N);
     }
@@ -62,7 +62,7 @@ __kernel void intersect(__global const real *origins, __global const real *direc
     realW tc = SELECT((realW)tmin, -od / dd, dd > 0);
     tc = fmin(fmax(tc, (realW)tmin), isinf(tmax) ? tc : (realW)tmax);
     realW centre[N], start[N];
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         centre[i] = o[i] + tc * d[i];
         start[i] = o[i] + tmin * d[i];
     }
@@ -84,12 +84,12 @@ __kernel void coefficients(__global const real *origins, __global const real *di
 {
     const size_t ray = get_global_id(0) * LANES;
     realW o[N], d[N], a[MAXDEG + 1];
-    for (int i = 0; i < N; ++i) {
+    UNROLL for (int i = 0; i < N; ++i) {
         o[i] = load_lanes(origins + i, ray, N);
         d[i] = load_lanes(directions + i, ray, N);
     }
     surface_coefficients(part, o, d, prm, a);
-    for (int k = 0; k <= MAXDEG; ++k) store_lanes(out + k, ray, MAXDEG + 1, a[k]);
+    UNROLL for (int k = 0; k <= MAXDEG; ++k) store_lanes(out + k, ray, MAXDEG + 1, a[k]);
 }
 
 /* ... and the gradient dP/dx per point. */
@@ -98,7 +98,7 @@ __kernel void gradient(__global const real *points, __global const real *prm, in
 {
     const size_t point = get_global_id(0) * LANES;
     realW x[N], g[N];
-    for (int i = 0; i < N; ++i) x[i] = load_lanes(points + i, point, N);
+    UNROLL for (int i = 0; i < N; ++i) x[i] = load_lanes(points + i, point, N);
     surface_gradient((intW)part, x, prm, g);
-    for (int i = 0; i < N; ++i) store_lanes(out + i, point, N, g[i]);
+    UNROLL for (int i = 0; i < N; ++i) store_lanes(out + i, point, N, g[i]);
 }

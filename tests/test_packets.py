@@ -121,54 +121,82 @@ def test_effects_outside_packets_are_refused():
 
 # --- The maths layer --------------------------------------------------------------------------------
 
-def _maths(precision: str, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cbrt_newton(x) and pow_int(x, 7) on the device."""
+def _maths(precision: str, x: np.ndarray, lanes: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """cbrt_newton(x), pow_int(x, 7) and cos_third_acos(x) on the device, *lanes* values a work-item."""
     import pyopencl as cl
 
     from algcl.device import context_for
 
     dtype = np.float64 if precision == "double" else np.float32
-    source = ("#define REAL_DOUBLE\n" if precision == "double" else "") + "#define N 3\n#define MAXDEG 1\n"
+    source = ("#define REAL_DOUBLE\n" if precision == "double" else "")
+    source += f"#define N 3\n#define MAXDEG 1\n#define LANES {lanes}\n"
     source += kernel_text("common") + kernel_text("maths") + kernel_text("lanes") + """
-__kernel void maths(__global const real *x, __global real *root, __global real *power)
+__kernel void maths(__global const real *x, __global real *root, __global real *power, __global real *third)
 {
-    const size_t i = get_global_id(0);
-    root[i] = cbrt_newton(x[i]);
-    power[i] = pow_int(x[i], 7);
+    const size_t i = get_global_id(0) * LANES;
+    const realW v = load_lanes(x, i, 1);
+    store_lanes(root, i, 1, cbrt_newton(v));
+    store_lanes(power, i, 1, pow_int(v, 7));
+    store_lanes(third, i, 1, cos_third_acos(fmin(fmax(v, (realW)-1), (realW)1)));
 }
 """
     context = context_for(None)
     options = [] if precision == "double" else ["-cl-single-precision-constant"]
     program = cl.Program(context, source).build(options=options)
     queue = cl.CommandQueue(context)
-    x = np.ascontiguousarray(x, dtype)
+    count = len(x)
+    x = np.ascontiguousarray(np.concatenate([x, np.zeros(-count % lanes)]), dtype)  # whole packets
     src = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=x)
-    outs = [np.empty_like(x), np.empty_like(x)]
+    outs = [np.empty_like(x) for _ in range(3)]
     bufs = [cl.Buffer(context, cl.mem_flags.WRITE_ONLY, x.nbytes) for _ in outs]
-    cl.Kernel(program, "maths")(queue, (len(x),), None, src, *bufs)
+    cl.Kernel(program, "maths")(queue, (len(x) // lanes,), None, src, *bufs)
     for host, dev in zip(outs, bufs):
         cl.enqueue_copy(queue, host, dev)
     queue.finish()
-    return outs[0], outs[1]
+    return tuple(out[:count] for out in outs)
 
 
 @pytest.mark.parametrize("precision, exponent, bound", [("double", 30, 1.0), ("float", 12, 1.0)])
-def test_maths_layer_error_bounds(precision, exponent, bound):
+@pytest.mark.parametrize("lanes", [1, 4])
+def test_maths_layer_error_bounds(precision, exponent, bound, lanes):
     """cbrt_newton within `bound` ulp of the true cube root over normal arguments of both signs
-    (kernels/maths.cl states 0.8 and 0.75 ulp), exact at 0, inf and NaN; pow_int(x, 7) within
-    2 log2(7) ulp (about 6) of x^7."""
+    (kernels/lanes.cl states 0.8 and 0.75 ulp), exact at 0, inf and NaN; pow_int(x, 7) within
+    2 log2(7) ulp (about 6) of x^7; one value a work-item and in packets."""
     rng = np.random.default_rng(10)
     x = 10.0 ** rng.uniform(-exponent, exponent, 20000) * rng.choice([-1, 1], 20000)
     dtype = np.float64 if precision == "double" else np.float32
     x = x.astype(dtype)
-    root, _ = _maths(precision, x)
+    root, _, _ = _maths(precision, x, lanes)
     exact = np.cbrt(x.astype(np.longdouble))
     ulps = np.abs(root - exact) / np.spacing(np.abs(exact.astype(dtype)))
     assert ulps.max() <= bound, ulps.max()
-    special = np.array([0.0, -0.0, np.inf, -np.inf, np.nan], dtype)
-    root, _ = _maths(precision, special)
-    assert np.array_equal(root, special, equal_nan=True)
+    special = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 8.0, -27.0, 1.0], dtype)
+    root, _, _ = _maths(precision, special, lanes)
+    assert np.array_equal(root[:5], special[:5], equal_nan=True)
+    assert np.signbit(root[1]) and np.allclose(root[5:], [2, -3, 1])
     y = rng.uniform(0.5, 2, 2000).astype(dtype)
-    _, power = _maths(precision, y)
+    _, power, _ = _maths(precision, y, lanes)
     exact = y.astype(np.longdouble) ** 7
     assert (np.abs(power - exact) / np.spacing(exact.astype(dtype))).max() <= 6
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("lanes", [1, 4])
+def test_cos_third_acos_error_bound(precision, lanes):
+    """cos_third_acos(x) against cos(acos(x) / 3) over [-1, 1], densest near x = -1 where the
+    triple-angle equation has its double root: within the bounds kernels/lanes.cl states (double
+    1.6e-15 + 2 eps / (12c^2 - 3); float 1.2e-7), with a little slack for the device's own rounding
+    and contractions; exact at x = -1 (c = 1/2)."""
+    rng = np.random.default_rng(11)
+    x = np.concatenate([rng.uniform(-1, 1, 20000), -1 + 10.0 ** rng.uniform(-16, -1, 20000), [-1.0, 1.0]])
+    dtype = np.float64 if precision == "double" else np.float32
+    x = x.astype(dtype)
+    _, _, c = _maths(precision, x, lanes)
+    exact = np.cos(np.arccos(x.astype(np.float64)) / 3)
+    error = np.abs(c - exact)
+    if precision == "double":
+        allowed = 2e-15 + 2 * np.finfo(dtype).eps / np.maximum(12 * exact**2 - 3, 1e-300)
+        assert (error <= allowed).all(), (error / allowed).max()
+    else:
+        assert error.max() <= 1.5e-7, error.max()
+    assert c[-2] == 0.5
