@@ -248,6 +248,34 @@ realW cos_third_acos(realW x)
     return c;
 }
 
+/* 2^-ilogb(x) for a normal x > 0, from the exponent bits: PoCL's ilogb and ldexp are library calls,
+ * one per lane (11% of Barth's render in the Descartes isolator). Multiplying by it is exact, as
+ * ldexp is. Outside the normal range (a subnormal x, inf, NaN) the exponent is clamped: a partial
+ * scaling, still exact. */
+#ifdef REAL_DOUBLE
+#define EXPONENT_SHIFT 52
+#define EXPONENT_MASK 0x7ff
+#else
+#define EXPONENT_SHIFT 23
+#define EXPONENT_MASK 0xff
+#endif
+realW inverse_power_of_two(realW x)
+{
+    bitsW biased = (AS_BITSW(x) >> EXPONENT_SHIFT) & EXPONENT_MASK;
+    biased = SELECT(biased, (bitsW)1, biased < 1);
+    biased = SELECT(biased, (bitsW)(EXPONENT_MASK - 2), biased > EXPONENT_MASK - 2);
+    return FROM_BITSW((bitsW)(EXPONENT_MASK - 1 - biased) << EXPONENT_SHIFT);
+}
+
+/* The fewest halvings of (0, 1] that reach tol, the least L with 2^-L <= tol: -ilogb(tol) for a
+ * normal tol, read from its exponent bits (a loop of halvings cost 6% of Barth's render), at most
+ * MAXDEPTH. */
+int bisection_levels(real tol)
+{
+    const int e = (int)((BITS_OF(tol) >> EXPONENT_SHIFT) & EXPONENT_MASK) - (EXPONENT_MASK >> 1);
+    return tol > 0 && -e < MAXDEPTH ? (-e > 0 ? -e : 0) : MAXDEPTH;
+}
+
 realW dot_lanes(const realW *a, const realW *b)
 {
     realW s = 0;

@@ -17,7 +17,7 @@
 void taylor_shift1(realW *c)
 {
     UNROLL for (int i = 0; i < DEG; ++i)
-        for (int j = DEG - 1; j >= i; --j)
+        UNROLL for (int j = DEG - 1; j >= i; --j)
             c[j] += c[j + 1];
 }
 
@@ -37,9 +37,9 @@ void normalize_by_power_of_two(realW *q)
     realW big = 0;
     UNROLL for (int k = 0; k <= DEG; ++k)
         big = fmax(big, fabs(q[k]));
-    const exponentW e = ilogb(SELECT((realW)1, big, big > 0)); /* a zero q stays as it is */
+    const realW scale = inverse_power_of_two(SELECT((realW)1, big, big > 0)); /* a zero q stays as it is */
     UNROLL for (int k = 0; k <= DEG; ++k)
-        q[k] = ldexp(q[k], -e);
+        q[k] *= scale;
 }
 
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
@@ -54,8 +54,7 @@ realW first_root(const realW *a, real tol)
     realW q[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_pos[MAXDEPTH], stack_width[MAXDEPTH];
     intW stack_level[MAXDEPTH], top = 0, level = 0;
     realW pos = 0, width = 1;
-    int max_level = 0;
-    while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
+    const int max_level = bisection_levels(tol);
 
     UNROLL for (int k = 0; k <= DEG; ++k) q[k] = a[k];
     normalize_by_power_of_two(q);
