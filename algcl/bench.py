@@ -275,7 +275,6 @@ def table(rows: list[dict], peaks: dict | None = None) -> str:
 def _worker(args: dict) -> list[dict]:
     """Run one configuration in a child process with its own PoCL settings; returns its rows."""
     env = dict(os.environ)
-    env["POCL_CACHE_DIR"] = tempfile.mkdtemp(prefix="algcl-bench-pocl-")
     env["ALGCL_NO_CACHE"] = "1"
     if args.get("threads"):
         env["POCL_MAX_PTHREAD_COUNT"] = env["POCL_CPU_MAX_CU_COUNT"] = str(args["threads"])
@@ -284,8 +283,10 @@ def _worker(args: dict) -> list[dict]:
     # Surface files by absolute path, and the child in a neutral folder: run from a checkout, the
     # checkout's own (uninstalled) algcl/ would otherwise shadow the installed package.
     args = {**args, "surfaces": [os.path.abspath(s) if os.path.exists(s) else s for s in args["surfaces"]]}
-    proc = subprocess.run([sys.executable, "-c", code, json.dumps(args)], env=env, capture_output=True,
-                          text=True, cwd=tempfile.gettempdir())
+    with tempfile.TemporaryDirectory(prefix="algcl-bench-pocl-") as cache:  # cold builds: an empty cache
+        env["POCL_CACHE_DIR"] = cache
+        proc = subprocess.run([sys.executable, "-c", code, json.dumps(args)], env=env, capture_output=True,
+                              text=True, cwd=tempfile.gettempdir())
     if proc.returncode != 0:
         last = proc.stderr.strip().splitlines()[-1]
         raise AlgclError(f"a benchmark process failed: {last.removeprefix('algcl.errors.AlgclError: ')}")

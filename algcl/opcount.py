@@ -78,6 +78,7 @@ def _library(solver: str, degree: int, precision: str) -> ctypes.CDLL:
             raise AlgclError(f"the operation count for {solver} did not build (source in {folder}):\n"
                              + proc.stderr.strip()[-2000:])
         library = ctypes.CDLL(str(folder / "count.so"))
+        shutil.rmtree(folder)  # the loaded library stays mapped
         library.count_first_roots.restype = ctypes.c_double
         library.count_first_roots.argtypes = [ctypes.POINTER(ctypes.c_double), ctypes.c_long,
                                               ctypes.c_double, ctypes.POINTER(ctypes.c_double)]
