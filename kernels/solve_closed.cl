@@ -31,10 +31,18 @@
 
 /* Newton steps from each candidate r[0..DEG-1], each kept only where it lowers |p| (common.cl's
  * polish_root, in step). The candidates go side by side through Horner's rule, so that their chains
- * of multiply-adds overlap (one candidate after another, each step waits on the one before). */
+ * of multiply-adds overlap (one candidate after another, each step waits on the one before). In
+ * double the refined factors' roots need one step: a second changed the certified suite's largest
+ * errors by at most 1.5x (torus 5.7e-13 -> 3.9e-13) for 9% of Kummer's render; float keeps two
+ * (one doubled Steiner's largest float error, to 2.8e-3). */
+#ifdef REAL_DOUBLE
+#define POLISH_STEPS 1
+#else
+#define POLISH_STEPS 2
+#endif
 void polish_candidates(const realW *a, realW *r)
 {
-    UNROLL for (int it = 0; it < 2; ++it) {
+    UNROLL for (int it = 0; it < POLISH_STEPS; ++it) {
         realW v[DEG], dv[DEG], next[DEG], w[DEG];
         UNROLL for (int k = 0; k < DEG; ++k) {
             v[k] = a[DEG];
