@@ -111,6 +111,9 @@ class Scene:
         self.source = source
         self.surface: CompiledSurface = compile_surface(source, coefficients)
         self._check_view_settings()
+        # Program texts by (solver, precision, effects, lanes): writing one takes ~12 ms, a frame of
+        # a small sweep less (the built programs themselves are kept by kernel.build_program).
+        self._sources: dict[tuple, str] = {}
 
     def _check_view_settings(self) -> None:
         """Refuse a view setting of the file that a render could not use, naming its place in the
@@ -181,7 +184,10 @@ class Scene:
         if lanes is None:
             lanes = lanes_for(context, precision) if (effects or Effects()).packets else 1
         solver = solver_for(solver, self.surface.max_part_degree, precision)
-        program = build_program(context, program_source(self.surface, solver, precision, effects, lanes))
+        key = (solver, precision, effects, lanes)
+        if key not in self._sources:
+            self._sources[key] = program_source(self.surface, solver, precision, effects, lanes)
+        program = build_program(context, self._sources[key])
         return context, program, solver, precision, lanes
 
     def camera(self, width: int, height: int,
