@@ -53,21 +53,6 @@ real horner_with_derivative(const real *a, int degree, real s, real *dp) HORNER_
 /* Whether p(s) is zero as far as rounding in p's coefficients can tell. */
 bool zero_within_rounding(const real *a, int degree, real s) ZERO_WITHIN_ROUNDING(real, horner)
 
-/* Sign changes along c[0..n], zeros skipped: Descartes' rule bounds the roots by this count. */
-int sign_variations(const real *c, int n)
-{
-    int count = 0;
-    real last = 0;
-    for (int k = 0; k <= n; ++k) {
-        if (c[k] != 0) {
-            if (last != 0 && (c[k] < 0) != (last < 0)) ++count;
-            last = c[k];
-        }
-    }
-    return count;
-}
-
-
 /* The root of p in (lo, hi), given p(lo) = flo and p(hi) = fhi of opposite signs: Illinois
  * regula falsi (the paper found regula falsi faster than bisection inside an isolating interval;
  * the Illinois rule halves a stale end's value so convergence stays superlinear). */

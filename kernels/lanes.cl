@@ -90,7 +90,7 @@ realW horner_with_derivative_lanes(const realW *a, int degree, realW s, realW *d
 maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
     ZERO_WITHIN_ROUNDING(realW, horner_lanes)
 
-/* Sign changes along c[0..n] per lane, zeros skipped (as common.cl's sign_variations). */
+/* Sign changes along c[0..n] per lane, zeros skipped: Descartes' rule bounds the roots by this count. */
 intW sign_variations_lanes(const realW *c, int n)
 {
     intW count = 0;

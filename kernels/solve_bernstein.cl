@@ -1,4 +1,4 @@
-// algcl solver: max degree 24
+// algcl solver: max degree 24; lanes
 /* Descartes' rule on Bernstein coefficients, with de Casteljau subdivision: the numerically gentler
  * form of the paper's isolator that the SURFER family of renderers uses.
  *
@@ -7,16 +7,30 @@
  * algorithm at 1/2 gives the coefficients of both halves with averages only. Leftmost half first; right
  * halves wait on a small stack. An isolated root is refined by Illinois regula falsi on the power
  * form in the whole interval's coordinate.
+ *
+ * Lane-synchronous (kernels/lanes.cl), as solve_descartes.cl: every lane takes one step of its own
+ * search at once (an answer, a bisection or a pop), each with its own coefficients, interval and
+ * stack, until the packet's last lane has its answer; a push or a pop copies lane by lane. The
+ * arithmetic of each lane is the scalar isolator's, so a packet's answers are the scalar ones.
  */
 
-real first_root(const real *a, real tol)
+/* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
+ * (a multiple root: tangent rays, singular points) is reported at its midpoint; a half of a split
+ * interval without sign variations is searched for a double root that rounding hid
+ * (hidden_double_root in common.cl). */
+realW first_root(const realW *a, real tol)
 {
-    real b[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_lo[MAXDEPTH];
-    int stack_level[MAXDEPTH], top = 0, max_level = 0;
+    /* Per lane: b on the interval [lo, lo + width], width = 2^-level, and the right halves still
+     * to search. */
+    realW b[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_lo[MAXDEPTH], stack_width[MAXDEPTH];
+    intW stack_level[MAXDEPTH], top = 0, level = 0;
+    realW lo = 0, width = 1;
+    int max_level = 0;
     while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
     /* Power to Bernstein basis on [0, 1]: b[i] = sum_{j<=i} C(i,j)/C(n,j) a[j]. */
     for (int i = 0; i <= DEG; ++i) {
-        real sum = 0, c_ij = 1, c_nj = 1; /* C(i, j) and C(n, j), from j = 0 */
+        realW sum = 0;
+        real c_ij = 1, c_nj = 1; /* C(i, j) and C(n, j), from j = 0 */
         for (int j = 0; j <= i; ++j) {
             sum += c_ij / c_nj * a[j];
             c_ij = c_ij * (i - j) / (j + 1);
@@ -24,49 +38,82 @@ real first_root(const real *a, real tol)
         }
         b[i] = sum;
     }
-    real lo = 0;
-    int level = 0;
-    for (;;) {
-        real width = ldexp((real)1, -level);
-        if (lo > 0 && b[0] == 0) return lo; /* a root exactly where the interval starts */
-        int v = sign_variations(b, DEG);
-        if (v == 0 && level > 0) { /* a half of an interval that held roots: was one hidden? */
-            real s = hidden_double_root(a, DEG, lo, lo + width, tol);
-            if (s != NO_ROOT) return s;
+    realW result = NO_ROOT;
+    maskW active = MASK_TRUE; /* lanes without their answer */
+    while (ANY(active)) {
+        const realW hi = lo + width;
+        /* A root exactly where the interval starts. */
+        const maskW at_start = active && lo > 0 && b[0] == 0;
+        result = SELECT(result, lo, at_start);
+        active = active && !at_start;
+        const intW v = sign_variations_lanes(b, DEG);
+        /* A half of an interval that held roots: was one hidden? */
+        const maskW empty_half = active && v == 0 && level > 0;
+        if (ANY(empty_half)) {
+            const realW s = hidden_double_root_lanes(a, DEG, lo, hi, tol, empty_half);
+            const maskW hidden = empty_half && s != NO_ROOT;
+            result = SELECT(result, s, hidden);
+            active = active && !hidden;
         }
-        bool split = false;
-        real flo, fhi;
-        if (v == 0 && b[DEG] == 0 && lo + width >= 1) {
-            return 1; /* a root exactly at s = 1 (elsewhere the next interval starts there and reports it) */
-        } else if (v == 1 && (flo = horner(a, DEG, lo)) != 0 && (fhi = horner(a, DEG, lo + width)) != 0
-                   && (flo < 0) != (fhi < 0)) {
-            return illinois_root(a, DEG, lo, lo + width, flo, fhi, tol);
-        } else if (v >= 1) {
-            /* Several roots, or rounding broke the bracket: look closer, down to the tolerance,
-             * where a cluster (a multiple root: tangent rays, singular points) is reported. */
-            if (level >= max_level) return lo + (real)0.5 * width;
-            split = true;
+        /* A root exactly at s = 1 (elsewhere the next interval starts there and reports it). */
+        const maskW at_one = active && v == 0 && b[DEG] == 0 && hi >= 1;
+        result = SELECT(result, (realW)1, at_one);
+        active = active && !at_one;
+        /* One root, bracketed by p's own values. */
+        maskW bracketed = active && v == 1;
+        if (ANY(bracketed)) {
+            const realW flo = horner_lanes(a, DEG, lo), fhi = horner_lanes(a, DEG, hi);
+            bracketed = bracketed && flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0);
+            if (ANY(bracketed)) {
+                const realW s = illinois_root_lanes(a, DEG, lo, hi, flo, fhi, (realW)tol, bracketed);
+                result = SELECT(result, s, bracketed);
+                active = active && !bracketed;
+            }
         }
-        if (split) {
+        /* Several roots, or rounding broke the bracket: look closer, down to the tolerance, where
+         * a cluster (a multiple root: tangent rays, singular points) is reported. */
+        const maskW cluster = active && v >= 1 && level >= max_level;
+        result = SELECT(result, lo + (real)0.5 * width, cluster);
+        active = active && !cluster;
+        const maskW bisect = active && v >= 1;
+        if (ANY(bisect)) {
             /* de Casteljau at 1/2: row r of the triangle starts the left half's b[r] and ends the
              * right half's b[n - r]. The left half stays in b, the right half goes on the stack. */
-            real row[DEG + 1];
+            realW row[DEG + 1], left[DEG + 1], right[DEG + 1];
             for (int i = 0; i <= DEG; ++i) row[i] = b[i];
             for (int r = 0; r <= DEG; ++r) {
-                b[r] = row[0];
-                stack[top][DEG - r] = row[DEG - r];
+                left[r] = row[0];
+                right[DEG - r] = row[DEG - r];
                 for (int i = 0; i < DEG - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
             }
-            stack_lo[top] = lo + (real)0.5 * width;
-            stack_level[top] = level + 1;
-            ++top;
-            ++level;
-            continue;
+            for (int i = 0; i < LANES; ++i) {
+                if (!LANE_INT(bisect, i)) continue;
+                const int t = LANE_INT(top, i);
+                for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
+                LANE(stack_lo[t], i) = LANE(lo, i) + (real)0.5 * LANE(width, i);
+                LANE(stack_width[t], i) = (real)0.5 * LANE(width, i);
+                LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
+            }
+            for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], left[k], bisect);
+            top = SELECT(top, top + 1, bisect);
+            width = SELECT(width, (real)0.5 * width, bisect);
+            level = SELECT(level, level + 1, bisect);
         }
-        if (top == 0) return NO_ROOT;
-        --top;
-        for (int i = 0; i <= DEG; ++i) b[i] = stack[top][i];
-        lo = stack_lo[top];
-        level = stack_level[top];
+        /* No root here: the next right half, or none left. */
+        const maskW next = active && !bisect;
+        active = active && !(next && top == 0);
+        const maskW pop = next && top > 0;
+        if (ANY(pop)) {
+            top = SELECT(top, top - 1, pop);
+            for (int i = 0; i < LANES; ++i) {
+                if (!LANE_INT(pop, i)) continue;
+                const int t = LANE_INT(top, i);
+                for (int k = 0; k <= DEG; ++k) LANE(b[k], i) = LANE(stack[t][k], i);
+                LANE(lo, i) = LANE(stack_lo[t], i);
+                LANE(width, i) = LANE(stack_width[t], i);
+                LANE_INT(level, i) = LANE_INT(stack_level[t], i);
+            }
+        }
     }
+    return result;
 }

@@ -228,12 +228,10 @@ realW first_root(const realW *a, real tol)
     for (int k = 0; k < n; ++k) consider_root(a, r[k], &best);
     const maskW fallback = !(full_degree && trusted(a, best, lost, tol));
     if (ANY(fallback)) {
-        for (int i = 0; i < LANES; ++i) {
-            if (!LANE_INT(fallback, i)) continue;
-            real lane[DEG + 1];
-            for (int k = 0; k <= DEG; ++k) lane[k] = LANE(a[k], i);
-            LANE(best, i) = fallback_first_root(lane, tol);
-        }
+        /* The whole packet goes; the other lanes get the constant 1, which it dismisses at once. */
+        realW p[DEG + 1];
+        for (int k = 0; k <= DEG; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], fallback);
+        best = SELECT(best, fallback_first_root(p, tol), fallback);
     }
     return best;
 }

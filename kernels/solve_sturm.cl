@@ -1,4 +1,4 @@
-// algcl solver: max degree 24; falls back on bernstein
+// algcl solver: max degree 24; lanes; falls back on bernstein
 /* Sturm sequences with bisection, then regula falsi: the method of POV-Ray's `sturm` option.
  *
  * p0 = p, p1 = p', p(k+1) = -rem(p(k-1), p(k)). The number of sign changes V(x) of the sequence at x
@@ -11,6 +11,13 @@
  * of simple roots a remainder below STURM_ZERO makes it count them once. A count that p's own signs
  * contradict (p changes sign between 0 and the interval taken as the first root's, or between 0
  * and 1 when the counts say no root) sends the ray to the Bernstein isolator (solve_bernstein.cl).
+ *
+ * Lane-synchronous (kernels/lanes.cl): every lane builds its own sequence and bisects its own
+ * interval at once, until the packet's last lane has its answer. The lanes' sequences differ in
+ * length and in their degrees, so each p_k is kept leading coefficient first with zeros after it:
+ * a division step then eliminates index 0 in every lane whatever its degrees, and p_k(x) is Horner's
+ * rule stopped at each lane's degree. Each lane does the scalar method's operations on its values, so
+ * a packet's answers are the scalar ones; the lanes that need the Bernstein isolator call it together.
  */
 #ifdef REAL_DOUBLE
 #define STURM_ZERO 1e-10
@@ -18,83 +25,142 @@
 #define STURM_ZERO 1e-5
 #endif
 
-/* Builds the sequence in seq (row k: coefficients of p_k, degree deg[k]); returns its length. */
-int sturm_sequence(const real *a, real seq[DEG + 1][DEG + 1], int *deg)
+/* In the lanes of m: u loses its leading coefficient (each coefficient moves up one place). */
+void drop_leading(realW *u, maskW m)
 {
-    real big = 0;
+    for (int j = 0; j < DEG; ++j) u[j] = SELECT(u[j], u[j + 1], m);
+    u[DEG] = SELECT(u[DEG], (realW)0, m);
+}
+
+/* Builds the sequence in seq (row k: the coefficients of p_k, leading first, of degree deg[k]);
+ * returns its length. Rows past a lane's length hold zeros up to the packet's longest. */
+intW sturm_sequence(const realW *a, realW seq[DEG + 1][DEG + 1], intW *deg)
+{
+    realW big = 0;
     for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
-    if (big == 0) return 0;
+    const maskW nonzero = big != 0;
+    const realW unit = SELECT((realW)1, big, nonzero);
+    for (int j = 0; j <= DEG; ++j) seq[0][j] = a[DEG - j] / unit;
+    for (int k = 0; k <= DEG; ++k) deg[k] = 0;
     deg[0] = DEG;
-    for (int k = 0; k <= DEG; ++k) seq[0][k] = a[k] / big;
-    while (deg[0] > 0 && fabs(seq[0][deg[0]]) <= REAL_EPS) --deg[0];
-    if (deg[0] == 0) return 1;
-    deg[1] = deg[0] - 1;
-    for (int k = 0; k < deg[0]; ++k) seq[1][k] = (k + 1) * seq[0][k + 1];
-    int count = 2;
-    while (count <= DEG && deg[count - 1] > 0) {
-        const int du = deg[count - 2], dv = deg[count - 1];
-        real r[DEG + 1];
-        for (int k = 0; k <= du; ++k) r[k] = seq[count - 2][k];
-        const real *v = seq[count - 1];
-        for (int i = du - dv; i >= 0; --i) {
-            real q = r[dv + i] / v[dv];
-            for (int j = 0; j <= dv; ++j) r[i + j] -= q * v[j];
+    for (;;) { /* a leading coefficient at rounding level: p is of lower degree */
+        const maskW lower = nonzero && deg[0] > 0 && fabs(seq[0][0]) <= REAL_EPS;
+        if (!ANY(lower)) break;
+        drop_leading(seq[0], lower);
+        deg[0] = SELECT(deg[0], deg[0] - 1, lower);
+    }
+    intW count = SELECT((intW)0, SELECT((intW)2, (intW)1, deg[0] == 0), nonzero);
+    deg[1] = SELECT((intW)0, deg[0] - 1, count == 2);
+    for (int j = 0; j <= DEG; ++j) /* p' */
+        seq[1][j] = SELECT((realW)0, TO_REALW(deg[0] - j) * seq[0][j], count == 2 && j < deg[0]);
+    maskW building = count == 2;
+    for (int c = 2; c <= DEG; ++c) {
+        building = building && deg[c - 1] > 0;
+        if (!ANY(building)) break;
+        /* r = rem(p_(c-2), p_(c-1)): one step per degree that p_(c-2) has above p_(c-1). */
+        const intW du = deg[c - 2], dv = deg[c - 1];
+        const realW *v = seq[c - 1];
+        realW r[DEG + 1];
+        for (int j = 0; j <= DEG; ++j) r[j] = seq[c - 2][j];
+        for (int i = 0; ANY(building && i <= du - dv); ++i) {
+            const maskW step = building && i <= du - dv;
+            const realW q = r[0] / v[0];
+            for (int j = 0; j <= DEG; ++j) r[j] = SELECT(r[j], r[j] - q * v[j], step && j <= dv);
+            drop_leading(r, step);
         }
-        real scale = 0, rbig = 0;
-        for (int k = 0; k <= du; ++k) scale = fmax(scale, fabs(seq[count - 2][k]));
-        int dr = dv - 1;
-        for (int k = 0; k <= dr; ++k) rbig = fmax(rbig, fabs(r[k]));
-        if (rbig <= STURM_ZERO * scale) break; /* zero remainder: p has a multiple root */
-        while (dr > 0 && fabs(r[dr]) <= STURM_ZERO * rbig) --dr;
-        for (int k = 0; k <= dr; ++k) seq[count][k] = -r[k] / rbig;
-        deg[count] = dr;
-        ++count;
+        realW scale = 0, rbig = 0;
+        for (int j = 0; j <= DEG; ++j) scale = fmax(scale, fabs(seq[c - 2][j]));
+        for (int j = 0; j <= DEG; ++j) rbig = fmax(rbig, fabs(r[j]));
+        building = building && !(rbig <= STURM_ZERO * scale); /* zero remainder: p has a multiple root */
+        intW dr = dv - 1;
+        for (;;) {
+            const maskW lower = building && dr > 0 && fabs(r[0]) <= STURM_ZERO * rbig;
+            if (!ANY(lower)) break;
+            drop_leading(r, lower);
+            dr = SELECT(dr, dr - 1, lower);
+        }
+        for (int j = 0; j <= DEG; ++j) seq[c][j] = SELECT((realW)0, -r[j] / rbig, building);
+        deg[c] = SELECT((intW)0, dr, building);
+        count = SELECT(count, (intW)(c + 1), building);
     }
     return count;
 }
 
-int sturm_sign_changes(real seq[DEG + 1][DEG + 1], const int *deg, int count, real x)
+/* p(x) by Horner's rule for p of at most `most` coefficients after its leading one, `degree` per
+ * lane: each lane does horner()'s operations on its own coefficients. */
+realW leading_first_value(const realW *p, intW degree, int most, realW x)
 {
-    int changes = 0;
-    real last = 0;
-    for (int k = 0; k < count; ++k) {
-        real v = horner(seq[k], deg[k], x);
-        if (v != 0) {
-            if (last != 0 && (v < 0) != (last < 0)) ++changes;
-            last = v;
-        }
+    realW v = p[0];
+    for (int j = 1; j <= most; ++j) v = SELECT(v, v * x + p[j], j <= degree);
+    return v;
+}
+
+intW sturm_sign_changes(realW seq[DEG + 1][DEG + 1], const intW *deg, intW count, realW x)
+{
+    intW changes = 0;
+    realW last = 0;
+    for (int k = 0; k <= DEG && ANY(k < count); ++k) {
+        const realW v = leading_first_value(seq[k], deg[k], DEG - k, x); /* deg[k] <= DEG - k */
+        const maskW counted = k < count && v != 0;
+        changes = SELECT(changes, changes + 1, counted && last != 0 && (v < 0) != (last < 0));
+        last = SELECT(last, v, counted);
     }
     return changes;
 }
 
 /* Whether p's values contradict "no root of p in (0, x)": its sign at 0 and at x differ. */
-bool sign_change_before(const real *a, real x)
+maskW sign_change_before(const realW *a, realW x)
 {
-    real fx = horner(a, DEG, x);
+    const realW fx = horner_lanes(a, DEG, x);
     return a[0] != 0 && fx != 0 && (a[0] < 0) != (fx < 0);
 }
 
-real first_root(const real *a, real tol)
+realW first_root(const realW *a, real tol)
 {
-    real seq[DEG + 1][DEG + 1];
-    int deg[DEG + 1];
-    const int count = sturm_sequence(a, seq, deg);
-    if (count < 2) return NO_ROOT;
-    real lo = 0, hi = 1;
-    int vlo = sturm_sign_changes(seq, deg, count, lo), vhi = sturm_sign_changes(seq, deg, count, hi);
-    if (vlo - vhi <= 0) return sign_change_before(a, 1) ? fallback_first_root(a, tol) : NO_ROOT;
-    for (int it = 0; it < 200; ++it) {
-        if (vlo - vhi == 1) {
-            real flo = horner(a, DEG, lo), fhi = horner(a, DEG, hi);
-            if (flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0))
-                return sign_change_before(a, lo) ? fallback_first_root(a, tol)
-                                                 : illinois_root(a, DEG, lo, hi, flo, fhi, tol);
+    realW seq[DEG + 1][DEG + 1];
+    intW deg[DEG + 1];
+    const intW count = sturm_sequence(a, seq, deg);
+    realW lo = 0, hi = 1, result = NO_ROOT;
+    intW vlo = sturm_sign_changes(seq, deg, count, lo), vhi = sturm_sign_changes(seq, deg, count, hi);
+    /* Per lane: still without an answer, still bisecting, and for the Bernstein isolator. */
+    maskW active = count >= 2;
+    const maskW none = active && vlo - vhi <= 0;
+    maskW fallback = none && sign_change_before(a, (realW)1);
+    active = active && !none;
+    maskW bisecting = active;
+    for (int it = 0; it < 200 && ANY(bisecting); ++it) {
+        maskW bracketed = bisecting && vlo - vhi == 1;
+        if (ANY(bracketed)) {
+            const realW flo = horner_lanes(a, DEG, lo), fhi = horner_lanes(a, DEG, hi);
+            bracketed = bracketed && flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0);
+            if (ANY(bracketed)) {
+                const maskW contradicted = bracketed && sign_change_before(a, lo);
+                const maskW refine = bracketed && !contradicted;
+                fallback = fallback || contradicted;
+                const realW s = illinois_root_lanes(a, DEG, lo, hi, flo, fhi, (realW)tol, refine);
+                result = SELECT(result, s, refine);
+                active = active && !bracketed;
+                bisecting = bisecting && !bracketed;
+            }
         }
-        if (hi - lo <= tol) break; /* a root of even multiplicity, or a cluster */
-        real mid = (real)0.5 * (lo + hi);
-        int vmid = sturm_sign_changes(seq, deg, count, mid);
-        if (vlo - vmid >= 1) { hi = mid; vhi = vmid; }
-        else { lo = mid; vlo = vmid; }
+        bisecting = bisecting && hi - lo > tol; /* else a root of even multiplicity, or a cluster */
+        const realW mid = (real)0.5 * (lo + hi);
+        const intW vmid = sturm_sign_changes(seq, deg, count, mid);
+        const maskW left = bisecting && vlo - vmid >= 1, right = bisecting && !(vlo - vmid >= 1);
+        hi = SELECT(hi, mid, left);
+        vhi = SELECT(vhi, vmid, left);
+        lo = SELECT(lo, mid, right);
+        vlo = SELECT(vlo, vmid, right);
     }
-    return sign_change_before(a, lo) ? fallback_first_root(a, tol) : (real)0.5 * (lo + hi);
+    /* Lanes that bisected down to the tolerance (or for 200 steps) without a bracket. */
+    const maskW contradicted = active && sign_change_before(a, lo);
+    fallback = fallback || contradicted;
+    result = SELECT(result, (real)0.5 * (lo + hi), active && !contradicted);
+    if (ANY(fallback)) {
+        /* The whole packet goes; the other lanes get the constant 1, which it dismisses at once. */
+        realW p[DEG + 1];
+        for (int k = 0; k <= DEG; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], fallback);
+        result = SELECT(result, fallback_first_root(p, tol), fallback);
+    }
+    return result;
 }

@@ -84,11 +84,11 @@ def test_certified_case_in_packets(packets, test, args):
 
 
 def test_a_solver_that_is_not_lane_generic_runs_lane_by_lane(packets):
-    """The product of two spheres, with the Bernstein isolator (scalar) inside packets."""
-    assert "bernstein" not in LANE_SOLVERS
+    """The product of two spheres, with the fixed-point isolator (scalar) inside packets."""
+    assert "descartes-fixed" not in LANE_SOLVERS
     two = algcl.parse("(x^2 + y^2 + z^2 - 1) * ((x - 3/2)^2 + y^2 + z^2 - 1)")
     r = certified.certify.through_ball(certified._rng("two spheres"), 1000, 1.8, (0.75, 0, 0))
-    c = certified.certify.compare(two, r.origins, r.directions, "bernstein", "double")
+    c = certified.certify.compare(two, r.origins, r.directions, "descartes-fixed", "double")
     assert c.agreement >= certified.AGREEMENT and not c.failures(certified.RTOL, None, certified.CONDITION)
     assert packets
 
