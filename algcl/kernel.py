@@ -4,12 +4,11 @@ The program is plain text: a few ``#define`` lines, then ``kernels/common.cl``, 
 compiled surface, one solver file, ``trace.cl`` (the first hit along a ray, and the ``intersect``
 kernel) and the render pieces (``render.cl`` and the effects it uses, see `algcl.render.Effects`).
 A program traces LANES rays per work-item as OpenCL vectors (`lanes_for`; ``kernels/lanes.cl``):
-the surface, the lane-generic solvers, ``trace.cl`` and the primary-ray render pieces are written
-once on the lane types and are today's scalar code at LANES 1; a solver that is not lane-generic
-runs lane by lane inside a packet. A program
-holds only the effects its scene asks for: their ``#if SWITCH`` blocks are resolved here
-(`with_switches`) and their files included only when used. Built programs are kept per context in
-memory; PoCL caches the binaries on disk.
+the surface, the solvers (every one lane-synchronous: its lanes step through their searches
+together), ``trace.cl`` and the primary-ray render pieces are written once on the lane types and
+are today's scalar code at LANES 1. A program holds only the effects its scene asks for: their
+``#if SWITCH`` blocks are resolved here (`with_switches`) and their files included only when used.
+Built programs are kept per context in memory; PoCL caches the binaries on disk.
 
 >>> from algcl.parse import parse_source
 >>> from algcl.compiler import compile_surface
@@ -96,7 +95,8 @@ def solver_for(solver: str | None, degree: int, precision: str = "double") -> st
     return solver
 
 
-_DEFINITION = re.compile(r"^(?:realW|maskW|intW|real|int|void|bool|ulong|uint)\s+\**(\w+)\s*\(", re.MULTILINE)
+_DEFINITION = re.compile(r"^(?:realW|maskW|intW|longW|ulongW|real|int|void|bool|ulong|uint)\s+\**(\w+)\s*\(",
+                         re.MULTILINE)
 
 
 def solver_at_degree(solver: str, degree: int) -> str:
@@ -125,23 +125,12 @@ def on_lanes(code: str) -> str:
     return re.sub(r"__global const realW \*prm\b", "__global const real *prm", code)
 
 
-def _solve(solver: str, degree: int, lanes: int) -> str:
-    """C for s, the first root of a[0..degree]: a lane-generic solver on the whole packet, another
-    one lane at a time (so every solver works in a packet program while conversion goes on)."""
-    if lanes == 1 or solver in LANE_SOLVERS:
-        return f"realW s = first_root_d{degree}(a, tol);"
-    return (f"realW s;\n      for (int i = 0; i < LANES; ++i) {{\n"
-            f"          real lane[{degree + 1}];\n"
-            f"          for (int k = 0; k <= {degree}; ++k) lane[k] = LANE(a[k], i);\n"
-            f"          LANE(s, i) = first_root_d{degree}(lane, tol);\n      }}")
-
-
-def _dispatch(degrees: list[int], solver: str, lanes: int) -> str:
+def _dispatch(degrees: list[int]) -> str:
     """C that runs every factor's solver and reports the nearest root, and picks a factor's
     gradient or coefficients by number."""
     roots = "\n".join(
         f"    {{ realW a[{d + 1}]; part{k}_coefficients(o, d, prm, a);\n"
-        f"      {_solve(solver, d, lanes)}\n"
+        f"      realW s = first_root_d{d}(a, tol);\n"
         f"      const maskW nearer = s < best;\n"
         f"      best = SELECT(best, s, nearer); *part = SELECT(*part, (intW){k}, nearer); }}"
         for k, d in enumerate(degrees))
@@ -248,6 +237,8 @@ def program_source(surface: CompiledSurface, solver: str, precision: str,
     if lanes not in TILES or (lanes > 1 and not effects.packets):
         raise AlgclError(f"cannot trace {lanes} rays per work-item with effects: {effects.describe()}")
     solver = solver_for(solver, surface.max_part_degree, precision)
+    if lanes > 1 and solver not in LANE_SOLVERS:
+        raise AssertionError(f"solve_{solver}.cl is not lane-generic (its first line lacks '; lanes')")
     packets = f"; {lanes} rays per work-item" if lanes > 1 else ""
     header = f"/* algcl: {solver} solver, {precision} precision{packets}; effects: {effects.describe()} */\n"
     if precision == "double":
@@ -262,7 +253,7 @@ def program_source(surface: CompiledSurface, solver: str, precision: str,
         degrees |= {d - 1 for d in degrees if d > 1}
     parts = [header, *(kernel_text(name) for name in ("common", "maths", "lanes")), on_lanes(surface.code)]
     parts += [solver_at_degree(solver, d) for d in sorted(degrees)]
-    parts.append(_dispatch(surface.part_degrees, solver, lanes))
+    parts.append(_dispatch(surface.part_degrees))
     if effects.secondary_rays:
         parts.append(_next_root_dispatch(surface.part_degrees))
     parts.append(kernel_text("trace"))

@@ -8,8 +8,8 @@ every render with effects that do not run in packets); "packet" is the device's 
 precision (`algcl.kernel.lanes_for`: 4 doubles or 8 floats on AVX2). Each (surface, solver,
 precision, lanes) is built and rendered once to warm up; then, --runs times, a scalar frame and a
 packet frame right after each other, so the ratio (the median of the per-round ratios) is measured
-side by side on this shared, noisy machine. A solver that is not lane-generic (`LANE_SOLVERS`) runs
-lane by lane inside packets: its packet figures show what the packet render path alone gains.
+side by side on this shared, noisy machine. Every solver is lane-synchronous in packets
+(`algcl.kernel.LANE_SOLVERS`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import statistics
 import algcl
 from algcl.bench import run_header
 from algcl.device import context_for
-from algcl.kernel import LANE_SOLVERS, SOLVERS, lanes_for
+from algcl.kernel import SOLVERS, lanes_for
 
 SURFACES = ["kummer", "barth-sextic"]
 
@@ -61,8 +61,7 @@ def main() -> None:
                         seconds[kind].append(frame(scene, args.size, lanes=lanes[kind], **options))
                 rate = {kind: args.size ** 2 / statistics.median(s) / 1e6 for kind, s in seconds.items()}
                 ratio = statistics.median(s / p for s, p in zip(seconds["scalar"], seconds["packet"]))
-                generic = "" if solver in LANE_SOLVERS else " (lane by lane)"
-                print(f"| {name} | {degree} | {solver}{generic} | {precision} | {lanes['packet']} | "
+                print(f"| {name} | {degree} | {solver} | {precision} | {lanes['packet']} | "
                       f"{rate['scalar']:.2f} | {rate['packet']:.2f} | {ratio:.2f} |", flush=True)
 
 

@@ -32,6 +32,16 @@
 #define uintW uint
 #define TO_UINTW(v) ((uint)(v))
 #define LANE_INDEX 0
+#define longW long /* 64-bit integers whatever the precision (descartes-fixed) */
+#define ulongW ulong
+#define LANE_LONG(v, i) (v)
+#define LANE_ULONG(v, i) (v)
+#define TO_LONGW(v) ((long)(v))
+#define TO_EXPONENTW(v) ((int)(v))
+#define AS_LONGW(v) ((long)(v)) /* the same bits */
+#define AS_ULONGW(v) ((ulong)(v))
+#define LONG_MASK(m) (m) /* a maskW as the mask of longW values ... */
+#define MASK_OF_LONG(m) (m) /* ... and back */
 #else
 #define VECTOR_(type, n) type##n
 #define VECTOR(type, n) VECTOR_(type, n)
@@ -50,6 +60,21 @@
 #define uintW VECTOR(uint, LANES)
 #define TO_UINTW(v) VECTOR(convert_uint, LANES)(v)
 #define maskW intW
+#define longW VECTOR(long, LANES)
+#define ulongW VECTOR(ulong, LANES)
+#define LANE_LONG(v, i) (((long *)&(v))[i])
+#define LANE_ULONG(v, i) (((ulong *)&(v))[i])
+#define TO_LONGW(v) VECTOR(convert_long, LANES)(v)
+#define TO_EXPONENTW(v) VECTOR(convert_int, LANES)(v)
+#define AS_LONGW(v) VECTOR(as_long, LANES)(v)
+#define AS_ULONGW(v) VECTOR(as_ulong, LANES)(v)
+#ifdef REAL_DOUBLE
+#define LONG_MASK(m) (m) /* maskW is already 64 bits a lane */
+#define MASK_OF_LONG(m) (m)
+#else
+#define LONG_MASK(m) VECTOR(convert_long, LANES)(m) /* -1 and 0 convert exactly */
+#define MASK_OF_LONG(m) VECTOR(convert_int, LANES)(m)
+#endif
 /* Not select(), any() and all(): PoCL's are library calls (select 3 ns a double4 call, the
  * conditional operator on vectors is one blend instruction); OR-ing halves is a few instructions. */
 #define SELECT(a, b, m) ((m) ? (b) : (a))
@@ -80,15 +105,33 @@
 #define MASK_TRUE ((maskW)-1)
 #define MASK_FALSE ((maskW)0)
 
-/* common.cl's polynomial helpers on lanes (the scalar ones stay for the solvers that are not
- * lane-generic). */
+/* The polynomial helpers of the solvers, on lanes (common.cl keeps scalar forms of those that
+ * scalar code uses). */
 realW horner_lanes(const realW *a, int degree, realW s) HORNER(realW)
 
 realW horner_with_derivative_lanes(const realW *a, int degree, realW s, realW *dp)
     HORNER_WITH_DERIVATIVE(realW)
 
+/* Whether p(s) is zero as far as rounding in p's coefficients can tell. */
 maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
-    ZERO_WITHIN_ROUNDING(realW, horner_lanes)
+{
+    realW size = 0, power = 1;
+    for (int k = 0; k <= degree; ++k, power *= s) size += fabs(a[k]) * power;
+    return fabs(horner_lanes(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;
+}
+
+/* common.cl's polish_root: two Newton steps from s, each kept only where it lowers |p| (a lane
+ * whose first step is refused refuses the second, from the same s, too). */
+realW polish_root_lanes(const realW *a, int degree, realW s)
+{
+    for (int it = 0; it < 2; ++it) {
+        realW dp;
+        const realW v = horner_with_derivative_lanes(a, degree, s, &dp);
+        const realW next = s - v / dp;
+        s = SELECT(s, next, dp != 0 && v != 0 && fabs(horner_lanes(a, degree, next)) < fabs(v));
+    }
+    return s;
+}
 
 /* Sign changes along c[0..n] per lane, zeros skipped: Descartes' rule bounds the roots by this count. */
 intW sign_variations_lanes(const realW *c, int n)
@@ -103,8 +146,10 @@ intW sign_variations_lanes(const realW *c, int n)
     return count;
 }
 
-/* In the lanes of `todo`: common.cl's illinois_root (Illinois regula falsi in (lo, hi), p(lo) = flo
- * and p(hi) = fhi of opposite signs), every lane stepping at once. */
+/* The root of p in (lo, hi), given p(lo) = flo and p(hi) = fhi of opposite signs: Illinois
+ * regula falsi (the paper found regula falsi faster than bisection inside an isolating interval;
+ * the Illinois rule halves a stale end's value so convergence stays superlinear).
+ * In the lanes of `todo`, every lane stepping at once. */
 realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW flo, realW fhi, realW tol,
                           maskW todo)
 {
@@ -132,8 +177,17 @@ realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW 
     return SELECT((real)0.5 * (lo + hi), exact, found);
 }
 
-/* In the lanes of `todo`: common.cl's hidden_double_root (a double root of p in [lo, hi] that
- * rounding hid from Descartes' rule), or NO_ROOT. */
+/* A double root of p in [lo, hi] that rounding hid (Descartes' rule then counts no sign change
+ * there), or NO_ROOT. Rounding either splits a double root into two real roots closer than the
+ * transforms can resolve or turns it into a complex pair a hair off the axis; either way p has a
+ * critical point x (a sign change of p') where p is zero within rounding, and the pair, near
+ * x +- sqrt(-p(x) / c2) with c2 = p''(x)/2, lies within LOST_PAIR_WIDTH of the axis. The second
+ * test rejects shallow extrema of polynomials whose values are small against their terms. Only
+ * intervals narrower than HIDDEN_ROOT_SPAN are searched: a pair is lost from the counts at about
+ * its distance from the axis, and wider searches took near misses for hits (measured on the
+ * certified suite: in float, 1.2e-3 lost 0.3% of Steiner's random rays and 1.5e-4 two thirds of
+ * the tangent rays; in double, 5e-7 missed Steiner's double lines, 4e-6 finds them all).
+ * In the lanes of `todo`. */
 realW hidden_double_root_lanes(const realW *a, int degree, realW lo, realW hi, real tol, maskW todo)
 {
     realW da[MAXDEG];

@@ -1,4 +1,4 @@
-// algcl solver: max degree 24
+// algcl solver: max degree 24; lanes
 /* The paper's isolator on integers of fixed size, its open wish (Hanrahan 1983, sec. 5: "a
  * systematic method of performing the computations with integers of fixed size would be very
  * desirable"): the Collins-Uspensky isolation of solve_descartes.cl (Descartes' rule of signs on
@@ -19,7 +19,7 @@
  * a_k next to a large M keeps few bits (at degree 16, a0 = 0.03 next to M = 3e12 becomes 0). A
  * double root may split into a complex pair about sqrt(E / |p''/2|) off the axis, ~ sqrt((n+1)
  * 2^-B), and vanish from the counts: as in solve_descartes.cl, a half of a split interval without
- * sign variations is searched for a double root of the floating-point p (hidden_double_root).
+ * sign variations is searched for a double root of the floating-point p (hidden_double_root_lanes).
  *
  * Headroom. The Descartes transform (reverse, then a Taylor shift by 1) and the Taylor shift that
  * makes a right half take every intermediate to at most C(n+1, j+1) max|q| < 2^(n+1) max|q| (all
@@ -50,7 +50,13 @@
  *
  * Limits. Roots closer to each other than about the displacement bound may still become a complex
  * pair of p_q, and the isolator then refines a later root. Double roots as in solve_descartes.cl
- * (hidden_double_root). In float the 24-bit coefficients, not the quantisation, limit the accuracy.
+ * (hidden_double_root_lanes). In float the 24-bit coefficients, not the quantisation, limit the accuracy.
+ *
+ * Lane-synchronous (kernels/lanes.cl), as solve_descartes.cl: every lane takes one step of its own
+ * search at once, each with its own integer polynomial, interval and stack, until the packet's last
+ * lane has its answer; a push or a pop copies lane by lane. The integers are 64 bits a lane in both
+ * precisions (longW), so in float their masks are converted to and from the 32-bit maskW. Each lane
+ * does the scalar isolator's operations, so a packet's answers are the scalar ones.
  *
  * Cost (benchmarks/solvers.py, PoCL on 2 shared CPU cores, the solver alone on a render's rays):
  * 0.65 to 1.1 times descartes' rate, mostly 0.85 to 1.0, from degree 2 to 16: the 64-bit additions
@@ -60,49 +66,49 @@
 #define FIXED_BITS (62 - DEG)
 
 /* The number of bits of x (0 for 0). */
-int bit_length(ulong x)
+longW bit_length(ulongW x)
 {
-    return 64 - (int)clz(x);
+    return (longW)64 - AS_LONGW(clz(x));
+}
+
+ulongW magnitude(longW x)
+{
+    return SELECT(AS_ULONGW(x), (ulongW)0 - AS_ULONGW(x), x < 0);
 }
 
 /* x 2^s for a shift s of either sign: left shifts are exact (no overflow by the headroom rule),
- * right shifts round the magnitude to nearest, ties away from zero. The result's bit pattern. */
-ulong shifted(long x, int s)
+ * right shifts round the magnitude to nearest, ties away from zero. The result's bit pattern. Both
+ * are computed in every lane, with shift counts kept in [0, 63]. */
+ulongW shifted(longW x, longW s)
 {
-    if (s >= 0) return (ulong)x << s;
-    ulong mag = x < 0 ? (ulong)0 - (ulong)x : (ulong)x;
-    mag = (mag + ((ulong)1 << (-s - 1))) >> -s;
-    return x < 0 ? (ulong)0 - mag : mag;
-}
-
-ulong magnitude(long x)
-{
-    return x < 0 ? (ulong)0 - (ulong)x : (ulong)x;
+    const ulongW up = AS_ULONGW(max(s, (longW)0)), down = AS_ULONGW(max(-s, (longW)0));
+    const ulongW rounding = SELECT((ulongW)0, (ulongW)1 << (max(down, (ulongW)1) - 1), down > 0);
+    const ulongW mag = (magnitude(x) + rounding) >> down;
+    return SELECT(SELECT(mag, (ulongW)0 - mag, x < 0), AS_ULONGW(x) << up, s >= 0);
 }
 
 /* One common shift so that the largest |q_k| has FIXED_BITS bits (q = 0 stays 0). */
-void normalise_fixed(long *q)
+void normalise_fixed(longW *q)
 {
-    ulong bits = 0;
+    ulongW bits = 0;
     for (int k = 0; k <= DEG; ++k) bits |= magnitude(q[k]);
-    if (bits == 0) return;
-    int s = FIXED_BITS - bit_length(bits);
-    for (int k = 0; k <= DEG; ++k) q[k] = (long)shifted(q[k], s);
+    const longW s = SELECT((longW)FIXED_BITS - bit_length(bits), (longW)0, bits == 0);
+    for (int k = 0; k <= DEG; ++k) q[k] = AS_LONGW(shifted(q[k], s));
 }
 
 /* The left half, normalised: q_k 2^(n-k-r), r chosen so that the largest has FIXED_BITS bits. The
  * largest bit length of q_k 2^(n-k) is n + bit_length(OR of |q_k| >> k) (coefficients below 2^k are
  * below 2^n after the shift, and a normalised q has one of FIXED_BITS > n bits). */
-void halve_fixed(long *q)
+void halve_fixed(longW *q)
 {
-    ulong bits = 0;
+    ulongW bits = 0;
     for (int k = 0; k <= DEG; ++k) bits |= magnitude(q[k]) >> k;
-    int r = DEG + bit_length(bits) - FIXED_BITS;
-    for (int k = 0; k <= DEG; ++k) q[k] = (long)shifted(q[k], DEG - k - r);
+    const longW r = DEG + bit_length(bits) - FIXED_BITS;
+    for (int k = 0; k <= DEG; ++k) q[k] = AS_LONGW(shifted(q[k], DEG - k - r));
 }
 
 /* p(x) <- p(x + 1) in place: n(n+1)/2 additions, exact within the headroom. */
-void taylor_shift1_fixed(long *c)
+void taylor_shift1_fixed(longW *c)
 {
     for (int i = 0; i < DEG; ++i)
         for (int j = DEG - 1; j >= i; --j)
@@ -110,105 +116,146 @@ void taylor_shift1_fixed(long *c)
 }
 
 /* Sign variations of the Descartes transform (x+1)^n q(1/(x+1)) of q on (0, 1): exact. */
-int fixed_variations(const long *q)
+intW fixed_variations(const longW *q)
 {
-    long b[DEG + 1];
+    longW b[DEG + 1];
     for (int k = 0; k <= DEG; ++k) b[k] = q[DEG - k];
     taylor_shift1_fixed(b);
-    int count = 0;
-    long last = 0;
+    intW count = 0;
+    longW last = 0;
     for (int k = 0; k <= DEG; ++k) {
-        if (b[k] != 0) {
-            if (last != 0 && (b[k] < 0) != (last < 0)) ++count;
-            last = b[k];
-        }
+        const longW nonzero = b[k] != 0; /* a mask of longs, as comparisons of longs give */
+        count = SELECT(count, count + 1, MASK_OF_LONG(nonzero && last != 0 && (b[k] < 0) != (last < 0)));
+        last = SELECT(last, b[k], nonzero);
     }
     return count;
 }
 
-/* q_k = rint(a_k 2^e) with 2^(B-1) <= max|a_k| 2^e < 2^B; false if a is zero or not finite. */
-bool quantise_fixed(const real *a, long *q)
+/* q_k = rint(a_k 2^e) with 2^(B-1) <= max|a_k| 2^e < 2^B; false (and q = 0) if a is zero or not
+ * finite. */
+maskW quantise_fixed(const realW *a, longW *q)
 {
-    real big = 0;
+    realW big = 0;
     for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
-    if (!(big > 0) || isinf(big)) return false;
-    int e = FIXED_BITS - 1 - ilogb(big);
-    for (int k = 0; k <= DEG; ++k) q[k] = (long)rint(ldexp(a[k], e));
-    return true;
+    const maskW finite = big > 0 && !isinf(big);
+    const exponentW e = FIXED_BITS - 1 - ilogb(SELECT((realW)1, big, finite));
+    for (int k = 0; k <= DEG; ++k)
+        q[k] = SELECT((longW)0, TO_LONGW(rint(ldexp(a[k], e))), LONG_MASK(finite));
+    return finite;
 }
 
 /* Newton steps from x that must lower |p|, kept inside (0, 1]. */
-real fixed_polished(const real *a, real x)
+realW fixed_polished(const realW *a, realW x)
 {
-    real s = polish_root(a, DEG, x);
-    return s > 0 && s <= 1 ? s : x;
+    const realW s = polish_root_lanes(a, DEG, x);
+    return SELECT(x, s, s > 0 && s <= 1);
 }
 
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT (see the top of the file). */
-real first_root(const real *a, real tol)
+realW first_root(const realW *a, real tol)
 {
-    long q[DEG + 1], stack[MAXDEPTH][DEG + 1];
-    ulong stack_pos[MAXDEPTH];
-    int stack_level[MAXDEPTH], top = 0;
+    /* Per lane: q on the interval [pos, pos + 1] * 2^-level, and the right halves still to search. */
+    longW q[DEG + 1], stack[MAXDEPTH][DEG + 1];
+    ulongW stack_pos[MAXDEPTH], pos = 0;
+    intW stack_level[MAXDEPTH], top = 0, level = 0;
     int max_level = 0;
     while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
 
-    if (!quantise_fixed(a, q)) return NO_ROOT;
-    if (horner(a, DEG, 1) == 0 && a[0] != 0 && fixed_variations(q) == 0) return 1;
-    int level = 0;
-    ulong pos = 0; /* this interval is [pos, pos + 1] * 2^-level */
-    for (;;) {
-        real width = ldexp((real)1, -level);
-        real lo = (real)pos * width;
-        if (pos > 0 && q[0] == 0) { /* the integer polynomial has a root where the interval starts */
-            real x = fixed_polished(a, lo);
-            if (zero_within_rounding(a, DEG, x)) return x;
+    const maskW quantised = quantise_fixed(a, q);
+    const maskW at_one = quantised && horner_lanes(a, DEG, 1) == 0 && a[0] != 0 && fixed_variations(q) == 0;
+    realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
+    maskW active = quantised && !at_one; /* lanes without their answer */
+    while (ANY(active)) {
+        const realW width = ldexp((realW)1, TO_EXPONENTW(-level));
+        const realW lo = TO_REALW(pos) * width, hi = lo + width;
+        /* The integer polynomial has a root where the interval starts: p's, if p is zero there. */
+        maskW at_start = active && MASK_OF_LONG(pos > 0 && q[0] == 0);
+        if (ANY(at_start)) {
+            const realW x = fixed_polished(a, lo);
+            at_start = at_start && zero_within_rounding_lanes(a, DEG, x);
+            result = SELECT(result, x, at_start);
+            active = active && !at_start;
         }
-        int v = fixed_variations(q);
-        if (v == 0 && level > 0) { /* a half of an interval that held roots: was one hidden? */
-            real s = hidden_double_root(a, DEG, lo, lo + width, tol);
-            if (s != NO_ROOT) return s;
+        const intW v = fixed_variations(q);
+        /* A half of an interval that held roots: was one hidden? */
+        const maskW empty_half = active && v == 0 && level > 0;
+        if (ANY(empty_half)) {
+            const realW s = hidden_double_root_lanes(a, DEG, lo, hi, tol, empty_half);
+            const maskW hidden = empty_half && s != NO_ROOT;
+            result = SELECT(result, s, hidden);
+            active = active && !hidden;
         }
-        bool split = v > 1;
-        if (v == 1) {
-            real hi = lo + width, flo = horner(a, DEG, lo), fhi = horner(a, DEG, hi);
-            if (flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0))
-                return illinois_root(a, DEG, lo, hi, flo, fhi, tol);
-            if (flo == 0 && lo > 0) return lo; /* a root of p where the interval starts: the first */
+        maskW split = active && v > 1;
+        const maskW one = active && v == 1;
+        if (ANY(one)) {
+            const realW flo = horner_lanes(a, DEG, lo), fhi = horner_lanes(a, DEG, hi);
+            const maskW bracketed = one && flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0);
+            if (ANY(bracketed)) {
+                const realW s = illinois_root_lanes(a, DEG, lo, hi, flo, fhi, (realW)tol, bracketed);
+                result = SELECT(result, s, bracketed);
+                active = active && !bracketed;
+            }
+            const maskW p_at_start = one && !bracketed && flo == 0 && lo > 0; /* a root of p: the first */
+            result = SELECT(result, lo, p_at_start);
+            active = active && !p_at_start;
             /* Else the quantisation moved the root across an end, or p is zero at hi and the root
              * counted inside comes first (it does when p(hi) = 0 exactly): look closer. */
-            split = true;
+            split = split || (active && one);
         }
-        if (split && level >= max_level) {
+        const maskW deepest = split && level >= max_level;
+        if (ANY(deepest)) {
             /* A cluster narrower than tol, or a root the floating-point values never bracket:
              * after Newton steps, a root if p is zero there within rounding; else one that the
              * quantisation made up (a near miss pushed across zero) and no root. */
-            real x = fixed_polished(a, lo + (real)0.5 * width);
-            if (zero_within_rounding(a, DEG, x)) return x;
-            split = false;
+            const realW x = fixed_polished(a, lo + (real)0.5 * width);
+            const maskW root = deepest && zero_within_rounding_lanes(a, DEG, x);
+            result = SELECT(result, x, root);
+            active = active && !root;
+            split = split && !deepest;
         }
-        if (split) {
+        if (ANY(split)) {
             /* Bisect: continue in the left half, keep the right half for later. */
-            halve_fixed(q);
-            for (int k = 0; k <= DEG; ++k) stack[top][k] = q[k];
-            taylor_shift1_fixed(stack[top]);
-            normalise_fixed(stack[top]);
-            stack_pos[top] = 2 * pos + 1;
-            stack_level[top] = level + 1;
-            ++top;
-            pos *= 2;
-            ++level;
-            if (pos == 0) { /* [0, 2^-level]: quantise p(2^-level x) afresh (see the top of the file) */
-                real scaled[DEG + 1];
-                for (int k = 0; k <= DEG; ++k) scaled[k] = ldexp(a[k], -k * level);
-                quantise_fixed(scaled, q);
+            longW left[DEG + 1], right[DEG + 1];
+            for (int k = 0; k <= DEG; ++k) left[k] = q[k];
+            halve_fixed(left);
+            for (int k = 0; k <= DEG; ++k) right[k] = left[k];
+            taylor_shift1_fixed(right);
+            normalise_fixed(right);
+            for (int i = 0; i < LANES; ++i) {
+                if (!LANE_INT(split, i)) continue;
+                const int t = LANE_INT(top, i);
+                for (int k = 0; k <= DEG; ++k) LANE_LONG(stack[t][k], i) = LANE_LONG(right[k], i);
+                LANE_ULONG(stack_pos[t], i) = 2 * LANE_ULONG(pos, i) + 1;
+                LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
             }
-            continue;
+            for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], LONG_MASK(split));
+            top = SELECT(top, top + 1, split);
+            pos = SELECT(pos, 2 * pos, LONG_MASK(split));
+            level = SELECT(level, level + 1, split);
+            /* [0, 2^-level]: quantise p(2^-level x) afresh (see the top of the file). */
+            const maskW leftmost = split && MASK_OF_LONG(pos == 0);
+            if (ANY(leftmost)) {
+                realW scaled[DEG + 1];
+                longW fresh[DEG + 1];
+                for (int k = 0; k <= DEG; ++k) scaled[k] = ldexp(a[k], TO_EXPONENTW(-k * level));
+                const longW take = LONG_MASK(leftmost && quantise_fixed(scaled, fresh));
+                for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], fresh[k], take);
+            }
         }
-        if (top == 0) return NO_ROOT;
-        --top;
-        for (int k = 0; k <= DEG; ++k) q[k] = stack[top][k];
-        pos = stack_pos[top];
-        level = stack_level[top];
+        /* No root here: the next right half, or none left. */
+        const maskW next = active && !split;
+        active = active && !(next && top == 0);
+        const maskW pop = next && top > 0;
+        if (ANY(pop)) {
+            top = SELECT(top, top - 1, pop);
+            for (int i = 0; i < LANES; ++i) {
+                if (!LANE_INT(pop, i)) continue;
+                const int t = LANE_INT(top, i);
+                for (int k = 0; k <= DEG; ++k) LANE_LONG(q[k], i) = LANE_LONG(stack[t][k], i);
+                LANE_ULONG(pos, i) = LANE_ULONG(stack_pos[t], i);
+                LANE_INT(level, i) = LANE_INT(stack_level[t], i);
+            }
+        }
     }
+    return result;
 }

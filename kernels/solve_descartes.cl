@@ -46,7 +46,7 @@ void normalize_by_power_of_two(realW *q)
  * (a multiple root: tangent rays, singular points) is reported at its midpoint. Rounding often hides
  * a double root from Descartes' rule (a complex pair a hair off the axis, or two real roots too close
  * for the shifted coefficients): a half of a split interval without sign variations is searched for
- * one (hidden_double_root in common.cl). */
+ * one (hidden_double_root_lanes in lanes.cl). */
 realW first_root(const realW *a, real tol)
 {
     /* Per lane: q on the interval [pos, pos + 1] * width, width = 2^-level, and the right halves

@@ -87,7 +87,7 @@ intW sturm_sequence(const realW *a, realW seq[DEG + 1][DEG + 1], intW *deg)
 }
 
 /* p(x) by Horner's rule for p of at most `most` coefficients after its leading one, `degree` per
- * lane: each lane does horner()'s operations on its own coefficients. */
+ * lane: each lane does horner_lanes()'s operations on its own coefficients. */
 realW leading_first_value(const realW *p, intW degree, int most, realW x)
 {
     realW v = p[0];

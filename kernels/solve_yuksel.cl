@@ -29,8 +29,8 @@
  * Limits. The method sees a root of p only as a sign change between critical points. A root of even
  * multiplicity (a tangent ray, a ray through a double curve) has none: it is a critical point where
  * p is zero, and rounding makes it a near miss about as often as a crossing pair. Such a critical
- * point is reported as a root when p there is zero within rounding (zero_within_rounding from
- * common.cl) and the complex pair it stands for lies within YUKSEL_PAIR_WIDTH of the real axis
+ * point is reported as a root when p there is zero within rounding (zero_within_rounding_lanes
+ * from lanes.cl) and the complex pair it stands for lies within YUKSEL_PAIR_WIDTH of the real axis
  * (lost_double_root); a true near miss that close is reported as a hit. Other multiplicities: a
  * triple root has a sign change and is found like a simple one, to ~ eps^(1/3). A close pair of
  * simple roots needs the critical point between them resolved, two critical points too close to tell

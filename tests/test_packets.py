@@ -83,12 +83,16 @@ def test_certified_case_in_packets(packets, test, args):
     assert packets and all(lanes > 1 for lanes in packets)
 
 
-def test_a_solver_that_is_not_lane_generic_runs_lane_by_lane(packets):
-    """The product of two spheres, with the fixed-point isolator (scalar) inside packets."""
-    assert "descartes-fixed" not in LANE_SOLVERS
+def test_every_solver_is_lane_generic():
+    assert LANE_SOLVERS == set(SOLVERS)
+
+
+def test_a_product_of_two_spheres_in_packets(packets):
+    """Each factor's solver on the whole packet, the nearer root taken per lane (the Bernstein
+    isolator: the certified suite's product uses the default solver)."""
     two = algcl.parse("(x^2 + y^2 + z^2 - 1) * ((x - 3/2)^2 + y^2 + z^2 - 1)")
     r = certified.certify.through_ball(certified._rng("two spheres"), 1000, 1.8, (0.75, 0, 0))
-    c = certified.certify.compare(two, r.origins, r.directions, "descartes-fixed", "double")
+    c = certified.certify.compare(two, r.origins, r.directions, "bernstein", "double")
     assert c.agreement >= certified.AGREEMENT and not c.failures(certified.RTOL, None, certified.CONDITION)
     assert packets
 
