@@ -23,14 +23,14 @@
  *
  * Lane-generic (kernels/lanes.cl): every lane computes the same formulas at once; the branches
  * (one or three real roots of a cubic, a biquadratic) are taken where any lane needs them and
- * selected per lane, and the fallback runs lane by lane for the lanes that need it.
+ * selected per lane, and the fallback runs on the packet when a lane needs it.
  */
 #if DEG > 4
 #error "the closed-form solver handles degree <= 4"
 #endif
 
-/* Newton steps from each candidate r[0..DEG-1], each kept only where it lowers |p| (common.cl's
- * polish_root, in step). The candidates go side by side through Horner's rule, so that their chains
+/* Newton steps from each candidate r[0..DEG-1], each kept only where it lowers |p| (lanes.cl's
+ * polish_root_lanes, in step). The candidates go side by side through Horner's rule, so that their chains
  * of multiply-adds overlap (one candidate after another, each step waits on the one before). In
  * double the refined factors' roots need one step: a second changed the certified suite's largest
  * errors by at most 1.5x (torus 5.7e-13 -> 3.9e-13) for 9% of Kummer's render; float keeps two
@@ -141,7 +141,7 @@ void refine_quadratic_factors(realW b, realW c, realW d, realW e, realW *f)
     realW size = factor_residual(b, c, d, e, f, res);
     const realW good = 4 * REAL_EPS * (fabs(b) + fabs(c) + fabs(d) + fabs(e));
     maskW active = size > good; /* most rays: no step needed */
-    UNROLL for (int it = 0; it < 4 && ANY(active); ++it) {
+    for (int it = 0; it < 4 && ANY(active); ++it) {
         /* Rows of J | -res: [1 0 1 0], [f2 1 f0 1], [f3 f2 f1 f0], [0 f3 0 f1]. Eliminate the first
          * two columns, then solve for (df2, df3) by Cramer's rule and substitute back. */
         const realW r0 = -res[0], r1 = -res[1] - f[2] * r0, g = f[0] - f[2];
@@ -238,12 +238,10 @@ realW first_root(const realW *a, real tol)
     UNROLL for (int k = 0; k < DEG; ++k) best = SELECT(best, r[k], r[k] > 0 && r[k] <= 1 && r[k] < best);
     const maskW fallback = !(full_degree && trusted(a, best, lost, tol));
     if (ANY(fallback)) {
-        UNROLL for (int i = 0; i < LANES; ++i) {
-            if (!LANE_INT(fallback, i)) continue;
-            real lane[DEG + 1];
-            UNROLL for (int k = 0; k <= DEG; ++k) lane[k] = LANE(a[k], i);
-            LANE(best, i) = fallback_first_root(lane, tol);
-        }
+        /* The whole packet goes; the other lanes get the constant 1, which it dismisses at once. */
+        realW p[DEG + 1];
+        UNROLL for (int k = 0; k <= DEG; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], fallback);
+        best = SELECT(best, fallback_first_root(p, tol), fallback);
     }
     return best;
 }
