@@ -13,6 +13,13 @@ typedef float real;
 #define LOST_PAIR_WIDTH 3e-4
 #define HIDDEN_ROOT_SPAN 3e-4
 #endif
+/* Vectors wider than the machine's (descartes-fixed's 8 longs a float packet on AVX2) are passed in
+ * memory between functions: clang warns that this "changes the ABI", which is harmless inside one
+ * program, and the warning would reach every user as pyopencl's CompilerWarning. */
+#ifdef __clang__
+#pragma clang diagnostic ignored "-Wpsabi"
+#endif
+
 /* PoCL 3.0 unrolls no loop by itself; a loop over a count fixed when the program is built (N, DEG,
  * LANES, 3 colours, ...) asks for it, so that its values stay in registers instead of an array on
  * the stack (Kummer's render: 1.25x in double and in float). */

@@ -25,8 +25,7 @@ realW first_root(const realW *a, real tol)
     realW b[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_lo[MAXDEPTH], stack_width[MAXDEPTH];
     intW stack_level[MAXDEPTH], top = 0, level = 0;
     realW lo = 0, width = 1;
-    int max_level = 0;
-    while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
+    const int max_level = bisection_levels(tol);
     /* Power to Bernstein basis on [0, 1]: b[i] = sum_{j<=i} C(i,j)/C(n,j) a[j]. */
     for (int i = 0; i <= DEG; ++i) {
         realW sum = 0;

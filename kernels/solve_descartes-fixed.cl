@@ -158,15 +158,14 @@ realW first_root(const realW *a, real tol)
     longW q[DEG + 1], stack[MAXDEPTH][DEG + 1];
     ulongW stack_pos[MAXDEPTH], pos = 0;
     intW stack_level[MAXDEPTH], top = 0, level = 0;
-    int max_level = 0;
-    while (max_level < MAXDEPTH && ldexp((real)1, -max_level) > tol) ++max_level;
+    const int max_level = bisection_levels(tol);
 
     const maskW quantised = quantise_fixed(a, q);
     const maskW at_one = quantised && horner_lanes(a, DEG, 1) == 0 && a[0] != 0 && fixed_variations(q) == 0;
     realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
     maskW active = quantised && !at_one; /* lanes without their answer */
     while (ANY(active)) {
-        const realW width = ldexp((realW)1, TO_EXPONENTW(-level));
+        const realW width = half_power(level);
         const realW lo = TO_REALW(pos) * width, hi = lo + width;
         /* The integer polynomial has a root where the interval starts: p's, if p is zero there. */
         maskW at_start = active && MASK_OF_LONG(pos > 0 && q[0] == 0);
