@@ -172,22 +172,27 @@ int surface_coefficients(int part, const realW *o, const realW *d, __global cons
 def _next_root_dispatch(degrees: list[int]) -> str:
     """C for rays that start on the surface (secondary.cl): like surface_first_root, but the
     factor the ray starts on has its root at s = 0 divided out (a_0 dropped, the solver run on
-    a_1..a_n at one degree less; a plane's quotient is a constant, without roots)."""
+    a_1..a_n at one degree less; a plane's quotient is a constant, without roots). In a packet the
+    lanes start on their own factors: a factor's solver runs in full where some lane does not start
+    on it, deflated where some lane does."""
     def deflated(d):
-        return f"first_root_d{d - 1}(a + 1, tol)" if d > 1 else "NO_ROOT"
+        return f"first_root_d{d - 1}(a + 1, tol)" if d > 1 else "(realW)NO_ROOT"
 
     roots = "\n".join(
-        f"    {{ real a[{d + 1}]; part{k}_coefficients(o, d, prm, a);\n"
-        f"      real s = from == {k} ? {deflated(d)} : first_root_d{d}(a, tol);\n"
-        f"      if (s < best) {{ best = s; *part = {k}; }} }}"
+        f"    {{ realW a[{d + 1}], s = NO_ROOT; part{k}_coefficients(o, d, prm, a);\n"
+        f"      const maskW on = from == {k};\n"
+        f"      if (ANY(!on)) s = first_root_d{d}(a, tol);\n"
+        f"      if (ANY(on)) s = SELECT(s, {deflated(d)}, on);\n"
+        f"      const maskW nearer = s < best;\n"
+        f"      best = SELECT(best, s, nearer); *part = SELECT(*part, (intW){k}, nearer); }}"
         for k, d in enumerate(degrees))
     return f"""\
 /* The smallest s in (0, 1] where a factor of P(o + s d) vanishes, o being a point on factor `from`
  * (its root at s = 0 not counted), or NO_ROOT; *part says which factor. */
-real surface_next_root(const real *o, const real *d, __global const real *prm, real tol, int from,
-                       int *part)
+realW surface_next_root(const realW *o, const realW *d, __global const real *prm, real tol, intW from,
+                        intW *part)
 {{
-    real best = NO_ROOT;
+    realW best = NO_ROOT;
 {roots}
     return best;
 }}
@@ -229,13 +234,12 @@ def with_switches(text: str, switches: dict[str, bool]) -> str:
 def program_source(surface: CompiledSurface, solver: str, precision: str,
                    effects: Effects | None = None, lanes: int = 1) -> str:
     """The whole OpenCL C program for *surface* with one solver, at one precision, holding the
-    render *effects* (default: a plain render, `Effects()`), tracing *lanes* rays per work-item
-    (more than 1 only for effects that run in packets: `Effects.packets`)."""
+    render *effects* (default: a plain render, `Effects()`), tracing *lanes* rays per work-item."""
     if precision not in PRECISIONS:
         raise AlgclError(f"unknown precision '{precision}' (known: {', '.join(PRECISIONS)})")
     effects = effects or Effects()
-    if lanes not in TILES or (lanes > 1 and not effects.packets):
-        raise AlgclError(f"cannot trace {lanes} rays per work-item with effects: {effects.describe()}")
+    if lanes not in TILES:
+        raise AlgclError(f"cannot trace {lanes} rays per work-item (known: {', '.join(map(str, TILES))})")
     solver = solver_for(solver, surface.max_part_degree, precision)
     if lanes > 1 and solver not in LANE_SOLVERS:
         raise AssertionError(f"solve_{solver}.cl is not lane-generic (its first line lacks '; lanes')")

@@ -59,12 +59,6 @@ class Effects:
         return Effects(dir_lights=0, clip=self.clip, cut_planes=self.cut_planes, aa=self.aa, mode=self.mode)
 
     @property
-    def packets(self) -> bool:
-        """Whether this render's program may trace rays in packets (kernels/lanes.cl). Rays that
-        start on the surface are scalar code (one ray per work-item) so far."""
-        return not self.secondary_rays
-
-    @property
     def secondary_rays(self) -> bool:
         """Whether rays start on the surface (shadows, reflections, layers)."""
         return self.shadows or self.bounces > 0 or self.layers > 1

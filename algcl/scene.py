@@ -174,7 +174,7 @@ class Scene:
 
     def _program(self, solver, precision, device, effects: Effects | None = None, lanes: int | None = 1):
         """The built program, its context, solver and precision; *lanes* rays per work-item (None:
-        the device's choice where the effects run in packets, else 1)."""
+        the device's choice)."""
         context = devices.context_for(device)
         if precision is None:
             precision = "double" if device_has_double(context) else "float"
@@ -182,7 +182,7 @@ class Scene:
             name = context.devices[0].name.strip()
             raise AlgclError(f"the device '{name}' has no double precision; use --precision float")
         if lanes is None:
-            lanes = lanes_for(context, precision) if (effects or Effects()).packets else 1
+            lanes = lanes_for(context, precision)
         solver = solver_for(solver, self.surface.max_part_degree, precision)
         key = (solver, precision, effects, lanes)
         if key not in self._sources:

@@ -1,20 +1,12 @@
 /* Primary rays through the image plane R + uU + vV (Hanrahan, eq. 6), clipped to the clip region
  * and shaded. One work-item per tile of TILE_X x TILE_Y pixels, a ray packet of LANES rays
  * (kernels/lanes.cl; a tile of one pixel in a scalar program); the host launches a band of rows at
- * a time. Normals are written in the coordinates of the flat's basis B (shade.cl). Effects with
- * rays that start on the surface exist in LANES 1 programs only (algcl/render.py: Effects.packets),
- * so their blocks below see scalars.
+ * a time. Normals are written in the coordinates of the flat's basis B (shade.cl).
  *
  * The program holds only what its scene asks for: the `#if SWITCH` blocks here and in the other
  * render pieces are resolved by algcl/kernel.py before the build, and the effect files (layers.cl,
  * mirror.cl, secondary.cl) are included only when used.
  */
-
-/* to[k] = from[k] in the lanes of m, k < 3. */
-void select3(realW *to, const realW *from, maskW m)
-{
-    UNROLL for (int k = 0; k < 3; ++k) to[k] = SELECT(to[k], from[k], m);
-}
 
 /* One ray from the eye through the image point (u, v): its colour (rgb), the distance to its first
  * hit (INFINITY on a miss) and the unit normal there, in the flat, facing the viewer. */
@@ -48,15 +40,15 @@ void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, real
         UNROLL for (int i = 0; i < N; ++i) x[i] = o[i] + at * d[i];
 #if MODE_SHADED
         maskW front;
-        surface_colour(s, x, d, part, t, colour, normal, &front);
-        select3(rgb, colour, hit);
-        select3(nrm, normal, hit);
-#endif
+        surface_colour(s, x, d, part, t, hit, colour, normal, &front);
 #if TRANSPARENCY
-        see_through(s, x, d, part, t1 - t, t, front, rgb);
+        see_through(s, x, d, part, t1 - t, t, front, hit, colour);
 #endif
 #if REFLECTION
-        mirror(s, x, d, part, t, front, nrm, rgb);
+        mirror(s, x, d, part, t, front, hit, normal, colour);
+#endif
+        select3(rgb, colour, hit);
+        select3(nrm, normal, hit);
 #endif
 #if MODE_NORMALS
         realW view[3];

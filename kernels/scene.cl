@@ -59,6 +59,12 @@ void to_flat(__global const real *B, const realW *v, realW *out)
     }
 }
 
+/* to[k] = from[k] in the lanes of m, k < 3. */
+void select3(realW *to, const realW *from, maskW m)
+{
+    UNROLL for (int k = 0; k < 3; ++k) to[k] = SELECT(to[k], from[k], m);
+}
+
 realW dot3(const realW *a, const realW *b)
 {
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];

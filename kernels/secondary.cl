@@ -10,24 +10,27 @@
  * with a_0 dropped the quotient a_1..a_n, of degree n - 1, has exactly the other roots (moved by
  * about a_0 / f', rounding's size). surface_next_root (generated in algcl/kernel.py) does that for
  * the factor the ray starts on, with the same solvers at degree n - 1, and runs the other factors
- * as first_hit does.
+ * as first_hit does. Lane-generic (kernels/lanes.cl): in a packet each lane starts on its own factor.
  */
 
 /* The N-coordinate vector whose coordinates in the flat's basis B are v (3 values). */
-void from_flat(__global const real *B, const real *v, real *out)
+void from_flat(__global const real *B, const realW *v, realW *out)
 {
-    for (int i = 0; i < N; ++i) out[i] = B[i] * v[0] + B[N + i] * v[1] + B[2 * N + i] * v[2];
+    UNROLL for (int i = 0; i < N; ++i) out[i] = B[i] * v[0] + B[N + i] * v[1] + B[2 * N + i] * v[2];
 }
 
 /* The first hit t in (0, t1] along x + t d from a point x on factor `from` of the surface, x itself
- * not counted; INFINITY if none. Like first_hit, the ray is re-expressed on its interval (here it
- * starts at x, so only the direction is scaled): s in (0, 1]. */
-real next_hit(const real *x, const real *d, real t1, int from, __global const real *prm, real tol,
-              int *part)
+ * not counted; INFINITY if none (and in the lanes of a packet with t1 <= 0). Like first_hit, the
+ * ray is re-expressed on its interval (here it starts at x, so only the direction is scaled): s in
+ * (0, 1]. A lane without an interval solves along d itself (a scaling by 0 would leave the zero
+ * polynomial) and its answer is dropped. */
+realW next_hit(const realW *x, const realW *d, realW t1, intW from, __global const real *prm, real tol,
+               intW *part)
 {
-    if (!(t1 > 0)) return INFINITY;
-    real ds[N];
-    for (int i = 0; i < N; ++i) ds[i] = t1 * d[i];
-    real s = surface_next_root(x, ds, prm, tol, from, part);
-    return s <= 1 ? s * t1 : INFINITY;
+    const maskW live = t1 > 0;
+    const realW scale = SELECT((realW)1, t1, live);
+    realW ds[N];
+    UNROLL for (int i = 0; i < N; ++i) ds[i] = scale * d[i];
+    const realW s = surface_next_root(x, ds, prm, tol, from, part);
+    return SELECT((realW)INFINITY, s * t1, live && s <= 1);
 }

@@ -1,14 +1,13 @@
 /* Shading a hit: Blinn-Phong under directional and point lights, optionally shadowed, with the
- * intersection curves drawn over it. Lane-generic (kernels/lanes.cl) but for shadows, which only
- * LANES 1 programs hold. Shading happens in the 3-flat that the image's rays span (for
+ * intersection curves drawn over it. Lane-generic (kernels/lanes.cl), shadow rays included. Shading happens in the 3-flat that the image's rays span (for
  * 3 coordinates, the space itself): the gradient, view and light vectors are projected onto its
  * orthonormal basis B, so a slice of a hypersurface is lit like the 3-D surface it is.
  */
 
-/* Add a light of colour c from the unit direction L to the diffuse and specular sums (lanes facing
- * away from the light add nothing). */
+/* Add a light of colour c from the unit direction L to the diffuse and specular sums, in the lanes
+ * of `on` (lanes facing away from the light add nothing). */
 void add_light(const realW *L, __global const real *c, const realW *nrm, const realW *view, int shininess,
-               realW *diffuse, realW *specular)
+               maskW on, realW *diffuse, realW *specular)
 {
     realW ln = 0, hn = 0, hh = 0;
     UNROLL for (int k = 0; k < 3; ++k) {
@@ -17,7 +16,7 @@ void add_light(const realW *L, __global const real *c, const realW *nrm, const r
         hn += h * nrm[k];
         hh += h * h;
     }
-    const maskW lit = ln > 0;
+    const maskW lit = on && ln > 0;
     if (ANY(lit)) {
         const realW highlight = SELECT((realW)0, pow_int(hn / sqrt(hh), shininess), lit && hn > 0);
         ln = SELECT((realW)0, ln, lit);
@@ -29,18 +28,23 @@ void add_light(const realW *L, __global const real *c, const realW *nrm, const r
 }
 
 #if SHADOWS
-/* Whether the surface blocks the way from x (a hit on factor `part`) towards a light: along L (in
- * the flat's coordinates) up to t = t_light, or to where the ray leaves the clip region. A facing-
- * away point is in its own shadow and needs no ray. The shadow ray runs through the same factors and
- * solvers as a primary ray, with the root at x divided out (next_hit). Shadows are hard and opaque. */
-bool in_shadow(const Scene *s, const real *x, int part, const real *nrm, const real *L, real t_light)
+/* Where the surface blocks the way from x (a hit on factor `part`) towards a light: along L (in
+ * the flat's coordinates) up to t = t_light, or to where the ray leaves the clip region, in the
+ * lanes of `on`. A facing-away point is in its own shadow and needs no ray. The shadow ray runs
+ * through the same factors and solvers as a primary ray, with the root at x divided out
+ * (next_hit). Shadows are hard and opaque. */
+maskW in_shadow(const Scene *s, const realW *x, intW part, const realW *nrm, const realW *L, realW t_light,
+                maskW on)
 {
-    if (!(dot3(L, nrm) > 0)) return false;
-    real dir[N], t0, t1;
+    maskW ask = on && dot3(L, nrm) > 0;
+    if (!ANY(ask)) return MASK_FALSE;
+    realW dir[N], t0, t1;
     from_flat(s->camera + CAM_BASIS, L, dir);
-    if (!clip_ray(s, x, dir, &t0, &t1)) return false;
-    int blocker;
-    return isfinite(next_hit(x, dir, fmin(t1, t_light), part, s->prm, s->tol, &blocker));
+    ask = ask && clip_ray(s, x, dir, &t0, &t1);
+    if (!ANY(ask)) return MASK_FALSE;
+    intW blocker;
+    return ask && isfinite(next_hit(x, dir, SELECT((realW)0, fmin(t1, t_light), ask), part, s->prm, s->tol,
+                                    &blocker));
 }
 #endif
 
@@ -83,9 +87,10 @@ maskW on_curve(const Scene *s, const realW *x, const realW *nrm, const realW *vi
 #endif
 
 /* The colour of the surface at x, hit on factor `part` by a ray along d, `path` along it from the
- * eye; also the unit normal there (in the flat, facing the ray) and which side was hit. */
-void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, realW path, realW *rgb,
-                    realW *nrm, maskW *front)
+ * eye; also the unit normal there (in the flat, facing the ray) and which side was hit. Only the
+ * lanes of `hit` matter (the others' values are computed, but no shadow ray is traced for them). */
+void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, realW path, maskW hit,
+                    realW *rgb, realW *nrm, maskW *front)
 {
     __global const real *B = s->camera + CAM_BASIS;
     realW view[3];
@@ -105,10 +110,11 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
         /* An n-dimensional light seen from within the flat: its direction there, full strength. */
         const realW Llen = sqrt(dot3(L, L));
         UNROLL for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
+        maskW lit = hit;
 #if SHADOWS
-        if (in_shadow(s, x, part, nrm, L, INFINITY)) continue;
+        lit = lit && !in_shadow(s, x, part, nrm, L, (realW)INFINITY, lit);
 #endif
-        add_light(L, light + N, nrm, view, shininess, diffuse, specular);
+        add_light(L, light + N, nrm, view, shininess, lit, diffuse, specular);
     }
 #endif
 #if POINT_LIGHTS
@@ -119,11 +125,12 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
         /* Towards the light's place seen in the flat; no fall-off with distance. */
         to_flat(B, L_n, L);
         const realW Llen = sqrt(dot3(L, L));
+        maskW lit = hit;
 #if SHADOWS
-        if (in_shadow(s, x, part, nrm, L, 1)) continue; /* unnormalised, L reaches the light at 1 */
+        lit = lit && !in_shadow(s, x, part, nrm, L, (realW)1, lit); /* unnormalised, L reaches the light at 1 */
 #endif
         UNROLL for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
-        add_light(L, light + N, nrm, view, shininess, diffuse, specular);
+        add_light(L, light + N, nrm, view, shininess, lit, diffuse, specular);
     }
 #endif
     UNROLL for (int c = 0; c < 3; ++c) {

@@ -105,11 +105,15 @@ def test_rays_past_the_last_whole_packet(packets):
     np.testing.assert_allclose(t, [4.0] * 5 + [1.0], rtol=1e-12)
 
 
-@pytest.mark.parametrize("options", [{}, {"aa": 2}, {"curves": [(0, 0, 1, 0), (1, 0, 0, 0.3)]},
-                                     {"clip_shape": "none"}], ids=["plain", "aa", "curves", "no clip"])
+@pytest.mark.parametrize("options", [
+    {}, {"aa": 2}, {"curves": [(0, 0, 1, 0), (1, 0, 0, 0.3)]}, {"clip_shape": "none"},
+    {"shadows": True}, {"reflectivity": 0.5, "bounces": 2}, {"opacity": 0.5, "layers": 3},
+    {"shadows": True, "reflectivity": 0.3, "opacity": 0.6, "aa": 2}],
+    ids=["plain", "aa", "curves", "no clip", "shadows", "mirror", "layers", "all effects"])
 def test_packet_render_matches_the_scalar_render(options):
     """The render path in packets (tiles of 2x2 doubles) against one ray per work-item, on a size
-    the tiles do not divide: the same pixels."""
+    the tiles do not divide: the same pixels, effects with rays that start on the surface (shadow,
+    reflected and seen-through rays, each lane on its own factor and bounce) included."""
     s = algcl.load("kummer")
     scalar = s.render(37, 23, lanes=1, solver="yuksel", **options)
     packet = s.render(37, 23, lanes=4, solver="yuksel", **options)
@@ -118,9 +122,13 @@ def test_packet_render_matches_the_scalar_render(options):
     np.testing.assert_allclose(packet.depth, scalar.depth, rtol=1e-6)
 
 
-def test_effects_outside_packets_are_refused():
+def test_effects_render_in_packets_by_default():
+    """A render with shadows, reflection and transparency runs in packets (the device's lanes),
+    and an impossible lane count is refused."""
+    image = algcl.load("sphere").render(8, 8, shadows=True, reflectivity=0.4, opacity=0.5)
+    assert int(image.metadata["lanes"]) > 1
     with pytest.raises(AlgclError, match="rays per work-item"):
-        algcl.load("sphere").render(8, 8, shadows=True, lanes=4)
+        algcl.load("sphere").render(8, 8, lanes=3)
 
 
 # --- The maths layer --------------------------------------------------------------------------------

@@ -168,12 +168,12 @@ def test_parameter_outside_its_range_warns():
         scene.render(8, 8, params={"r": float("nan")})
 
 
-def test_renders_trace_packets_where_the_effects_allow(sphere):
-    """A plain render traces the device's lane count a work-item (1 on a device preferring scalars),
-    an effect with rays that start on the surface one ray a work-item."""
+def test_renders_trace_packets(sphere):
+    """Every render traces the device's lane count a work-item (1 on a device preferring scalars),
+    effects with rays that start on the surface included."""
     from algcl.device import context_for
     from algcl.kernel import lanes_for
 
     lanes = lanes_for(context_for(None), "double")
     assert sphere.render(8, 8).metadata["lanes"] == str(lanes)
-    assert sphere.render(8, 8, shadows=True).metadata["lanes"] == "1"
+    assert sphere.render(8, 8, shadows=True).metadata["lanes"] == str(lanes)
