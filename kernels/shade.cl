@@ -1,6 +1,6 @@
 /* Shading a hit: Blinn-Phong under directional and point lights, optionally shadowed, with the
- * intersection curves drawn over it. Lane-generic (kernels/lanes.cl), shadow rays included. Shading happens in the 3-flat that the image's rays span (for
- * 3 coordinates, the space itself): the gradient, view and light vectors are projected onto its
+ * intersection curves drawn over it. Lane-generic (kernels/lanes.cl), shadow rays included. Shading
+ * happens in the 3-flat that the image's rays span (for 3 coordinates, the space itself): the gradient, view and light vectors are projected onto its
  * orthonormal basis B, so a slice of a hypersurface is lit like the 3-D surface it is.
  */
 
