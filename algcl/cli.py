@@ -68,6 +68,29 @@ def _param_or_sweep(text: str) -> tuple[str, float | tuple[float, float, int]]:
     return name.strip(), (start, stop, count)
 
 
+def _columns(text: str) -> int:
+    try:
+        columns = int(text)
+    except ValueError:
+        columns = 0
+    if columns < 1:
+        raise argparse.ArgumentTypeError(f"the contact sheet's columns must be a whole number from 1, "
+                                         f"not '{text}'")
+    return columns
+
+
+def _once(params: list[tuple[str, object]]) -> None:
+    """Refuse a parameter given twice with --param: one of the values would be silently dropped."""
+    seen: dict[str, object] = {}
+    for name, value in params:
+        if name in seen:
+            shown = [":".join(f"{x:g}" for x in v) if isinstance(v, tuple) else f"{v:g}"
+                     for v in (seen[name], value)]
+            raise AlgclError(f"parameter '{name}' is given twice (--param {name}={shown[0]} and "
+                             f"--param {name}={shown[1]}); give each parameter once")
+        seen[name] = value
+
+
 def _parser() -> argparse.ArgumentParser:
     from .kernel import PRECISIONS, SOLVERS
 
@@ -106,7 +129,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", metavar="PATTERN",
                    help="frame files, formatted with {i} (frame number) and {value}: frames/mu_{i:03d}.exr")
     s.add_argument("--sheet", metavar="IMAGE", help="a contact sheet of the frames, labelled")
-    s.add_argument("--columns", type=int, metavar="N", help="contact sheet columns (default: about sqrt)")
+    s.add_argument("--columns", type=_columns, metavar="N",
+                   help="contact sheet columns, from 1 (default: about the square root of the frame count)")
     s.add_argument("--animation", metavar="FILE",
                    help="the frames as a .gif or .mp4 (pip install 'algcl[animation]')")
     s.add_argument("--fps", type=float, default=12.0, help="animation frames per second (default: 12)")
@@ -159,6 +183,7 @@ def _render(args) -> None:
     from .scene import load
     from .write import check_writable
 
+    _once(args.param)
     check_writable(args.output)  # before the work, not after it
     scene = load(args.surface)
     w, h = args.size
@@ -183,6 +208,13 @@ def _frame_paths(pattern: str, name: str, values: list[float]) -> list[str]:
     return paths
 
 
+def _frames_written(paths: list[str]) -> str:
+    """The frame files for a summary: each of one or two, else the first and last and how many."""
+    if len(paths) <= 2:
+        return ", ".join(paths)
+    return f"{paths[0]} ... {paths[-1]} ({len(paths)} files)"
+
+
 def _sweep(args) -> None:
     import time
 
@@ -190,6 +222,7 @@ def _sweep(args) -> None:
     from .sweep import check_animation, connect, contact_sheet, iter_sweep, sweep_values, write_animation
     from .write import check_writable
 
+    _once(args.param)
     swept = [(n, v) for n, v in args.param if isinstance(v, tuple)]
     if len(swept) != 1:
         raise AlgclError("give exactly one parameter to sweep, as --param NAME=START:STOP:COUNT "
@@ -243,7 +276,7 @@ def _sweep(args) -> None:
         write_animation(frames, args.animation, args.fps)
     if not args.quiet:
         m = image.metadata
-        outputs = ", ".join(filter(None, [args.output, args.sheet, args.animation]))
+        outputs = ", ".join(filter(None, [_frames_written(paths), args.sheet, args.animation]))
         print(f"{outputs}: {len(values)} frames {w}x{h}, {name} from {start:g} to {stop:g}, "
               f"in {seconds:.2f} s ({1000 * seconds / len(values):.0f} ms a frame), {m['solver']} solver, "
               f"{m['precision']}, on {args.scheduler or m['device']}", file=sys.stderr)

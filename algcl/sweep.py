@@ -59,6 +59,9 @@ def _check(scene, name: str, values, overrides: dict) -> list[float]:
         raise AlgclError(f"no values to sweep '{name}' over")
     if "params" in overrides and not isinstance(overrides["params"], dict):
         raise AlgclError(f"params must be a dict of parameter values, not {overrides['params']!r}")
+    if name in (overrides.get("params") or {}):
+        raise AlgclError(f"params also sets '{name}', the parameter being swept; give it only as the "
+                         "sweep's values")
     p = declared[name]
     outside = [v for v in out if p.low is not None and not p.low <= v <= p.high]
     if outside:
@@ -185,8 +188,8 @@ def contact_sheet(frames: list[Image], labels: list[str] | None = None, columns:
         labels = [f.metadata.get("sweep", str(i)) for i, f in enumerate(frames)]
     if len(labels) != len(frames):
         raise AlgclError(f"{len(labels)} labels for {len(frames)} frames")
-    columns = columns or math.ceil(math.sqrt(len(frames)))
-    if not (isinstance(columns, (int, np.integer)) and columns >= 1):
+    columns = math.ceil(math.sqrt(len(frames))) if columns is None else columns
+    if not (isinstance(columns, (int, np.integer)) and not isinstance(columns, bool) and columns >= 1):
         raise AlgclError(f"columns must be a whole number from 1, not {columns!r}")
     rows = math.ceil(len(frames) / columns)
     cell_h = h + LABEL_HEIGHT

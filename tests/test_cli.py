@@ -48,6 +48,8 @@ def test_parse_error_is_one_clear_message(tmp_path):
     (["render", "sphere", "-o", "no/such/dir/x.png"], 1, "does not exist"),
     (["render", "sphere", "-o", "x.png", "--param", "mu=1"], 1, "unknown parameter 'mu'"),
     (["render", "sphere", "-o", "x.png", "--param", "mu=nan"], 2, "finite number"),
+    (["render", "kummer-family", "-o", "x.png", "--param", "mu=1", "--param", "mu=1.2"], 1,
+     "parameter 'mu' is given twice (--param mu=1 and --param mu=1.2)"),
     (["render", "sphere", "-o", "x.png", "--size", "0x5"], 2, "from 1 to 32768"),
     (["render", "sphere", "-o", "x.png", "--solver", "newton"], 2, "invalid choice"),
     (["render", "sphere", "-o", "x.png", "--device", "no-such-device"], 1, "no OpenCL device matches"),

@@ -51,6 +51,19 @@ def test_bad_sweeps_fail_before_rendering(kummer, name, values, words):
         kummer.sweep(name, values, SIZE, SIZE)
 
 
+def test_a_sweep_refuses_params_that_set_the_swept_parameter(kummer):
+    with pytest.raises(algcl.AlgclError, match="params also sets 'mu', the parameter being swept"):
+        kummer.sweep("mu", [1.0, 1.2], SIZE, SIZE, params={"mu": 1.5})
+
+
+@pytest.mark.parametrize("columns", [0, -2, 1.5, True])
+def test_contact_sheet_refuses_columns_below_one(columns):
+    frame = algcl.Image(np.zeros((4, 4, 4), np.float32), np.zeros((4, 4), np.float32),
+                        np.zeros((4, 4, 3), np.float32))
+    with pytest.raises(algcl.AlgclError, match="columns must be a whole number from 1"):
+        contact_sheet([frame] * 3, columns=columns)
+
+
 def test_out_of_range_values_warn_once(kummer):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -108,6 +121,9 @@ def test_sweep_command_writes_frames_and_a_sheet(tmp_path):
     sheet = oiio.ImageInput.open(str(tmp_path / "sheet.png")).spec()
     assert (sheet.width, sheet.height) == (2 * SIZE, 2 * (SIZE + algcl.sweep.LABEL_HEIGHT))
     assert "4 frames" in r.stderr and "ms a frame" in r.stderr
+    # The summary names the files written, not the pattern.
+    assert r.stderr.startswith("frames/mu_000_0.90.exr ... frames/mu_003_1.60.exr (4 files), sheet.png: ")
+    assert "{i" not in r.stderr
 
 
 @pytest.mark.parametrize("args, code, words", [
@@ -121,6 +137,12 @@ def test_sweep_command_writes_frames_and_a_sheet(tmp_path):
     (["--sheet", "s.png", "--param", "mu=1"], 1, "exactly one parameter to sweep"),
     (["--sheet", "s.png", "--param", "nu=1:2:3"], 1, "cannot sweep 'nu'"),
     (["--sheet", "s.png", "--param", "mu=1:2:0"], 2, "NAME=START:STOP:COUNT"),
+    (["--sheet", "s.png", "--param", "mu=1:2:3", "--param", "mu=1"], 1,
+     "parameter 'mu' is given twice (--param mu=1:2:3 and --param mu=1)"),
+    (["--sheet", "s.png", "--param", "mu=1", "--param", "mu=1:2:3"], 1, "parameter 'mu' is given twice"),
+    (["--sheet", "s.png", "--columns", "0"], 2, "columns must be a whole number from 1, not '0'"),
+    (["--sheet", "s.png", "--columns", "-3"], 2, "columns must be a whole number from 1, not '-3'"),
+    (["--sheet", "s.png", "--columns", "two"], 2, "columns must be a whole number from 1, not 'two'"),
 ])
 def test_sweep_command_mistakes_fail_before_rendering(tmp_path, monkeypatch, capsys, args, code, words):
     from algcl.cli import main
