@@ -43,6 +43,8 @@ VIEW_OVERRIDES = ("eye", "look", "up", "fov", "projection", "clip", "center", "f
                   "curve_width", "mode")
 # Sane limits on the compile-time counts: each light, plane, bounce, layer or sample costs every ray.
 MAX_LIGHTS, MAX_PLANES, MAX_BOUNCES, MAX_LAYERS, MAX_AA = 8, 8, 8, 16, 16
+# The Blinn-Phong exponent: the kernel raises to it as an int (kernels/shade.cl's pow_int).
+MAX_SHININESS = 10000
 RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes")
 
 
@@ -307,7 +309,8 @@ class Scene:
         colour = lambda k: _numbers(get(k), 3, k)  # noqa: E731
         shading = Shading(
             tuple((tuple(v), c) for v, c in dir_lights), colour("front"), colour("back"),
-            colour("background"), number("ambient"), number("specular"), number("shininess"),
+            colour("background"), number("ambient"), number("specular"),
+            _whole(get("shininess"), 0, MAX_SHININESS, "shininess"),
             point_lights=tuple((tuple(v), c) for v, c in point_lights), reflectivity=reflectivity,
             opacity=opacity, clip_colour=colour("clip_colour"),
             clip_opacity=_fraction(number("clip_opacity"), "clip_opacity"),

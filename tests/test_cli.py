@@ -79,6 +79,8 @@ def test_impossible_values_are_clear_errors(tmp_path, eq, words):
     ("clip = -1", "the clip radius must be positive"), ("fov = 200", "the field of view"),
     ("solver = nope", "unknown solver 'nope'"), ("tolerance = 5", "the tolerance must be between 0 and 1"),
     ("mode = foo", "unknown mode 'foo'"), ("box = 1, 0, 1", "the box's half-widths must be positive"),
+    ("shininess = 2.5", "'shininess' must be a whole number from 0 to 10000, not 2.5"),
+    ("shininess = -1", "'shininess' must be a whole number from 0 to 10000, not -1"),
 ])
 def test_a_bad_view_setting_is_named_at_its_place(tmp_path, setting, words):
     (tmp_path / "v.eq").write_text(f"# a sphere\nview {setting}\nx^2 + y^2 + z^2 - 1\n")

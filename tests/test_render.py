@@ -148,6 +148,8 @@ def test_failed_write_leaves_nothing(sphere, tmp_path):
     ({"tolerance": 0}, "tolerance"),
     ({"projection": "fisheye"}, "unknown projection"),
     ({"lights": []}, "1 to 8 lights"),
+    ({"shininess": 2.5}, "'shininess' must be a whole number from 0 to 10000, not 2.5"),
+    ({"shininess": 1e9}, "'shininess' must be a whole number from 0 to 10000"),
 ])
 def test_bad_render_settings_are_clear_errors(sphere, overrides, words):
     with pytest.raises(AlgclError, match=words):
