@@ -26,6 +26,7 @@ examples:
   algcl bench --size 256 --runs 3  # Mrays/s per surface, solver and precision
   algcl accuracy steiner --runs 3  # error against certified roots vs speed (pip install 'algcl[accuracy]')
   algcl surfaces
+  algcl --version
 
 A surface is an .eq file (see docs/eq-format.md) or the name of a shipped one (algcl surfaces).
 """
@@ -91,11 +92,30 @@ def _once(params: list[tuple[str, object]]) -> None:
         seen[name] = value
 
 
+def version() -> str:
+    """algcl's version: the installed distribution's; without one (a checkout that was never
+    installed) the package's own ``__version__``, saying so, and saying so too where the two differ
+    (this copy is not the installed one, or was changed since it was installed)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as installed
+
+    from . import __version__
+
+    try:
+        found = installed("algcl")
+    except PackageNotFoundError:
+        return f"{__version__} (not installed)"
+    if found != __version__:
+        return f"{__version__} (the installed algcl's metadata says {found})"
+    return found
+
+
 def _parser() -> argparse.ArgumentParser:
     from .kernel import PRECISIONS, SOLVERS
 
     ap = argparse.ArgumentParser(prog="algcl", description="Ray tracing algebraic surfaces with OpenCL.",
                                  epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"algcl {version()}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def run_options(p):

@@ -124,3 +124,23 @@ def test_ctrl_c_stops_without_output(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert os.listdir(tmp_path) == []
+
+
+def test_version(tmp_path, monkeypatch):
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as installed
+
+    import algcl
+    import algcl.cli
+
+    r = run(["--version"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == f"algcl {installed('algcl')}\n" and installed("algcl") == algcl.__version__
+
+    def missing(name):
+        raise PackageNotFoundError(name)
+
+    monkeypatch.setattr("importlib.metadata.version", missing)  # a checkout that was never installed
+    assert algcl.cli.version() == f"{algcl.__version__} (not installed)"
+    monkeypatch.setattr("importlib.metadata.version", lambda name: "0.0.1")
+    assert algcl.cli.version() == f"{algcl.__version__} (the installed algcl's metadata says 0.0.1)"
