@@ -42,6 +42,16 @@ def test_parse_error_is_one_clear_message(tmp_path):
     assert not (tmp_path / "bad.png").exists()
 
 
+def test_parse_error_caret_under_a_tab_indented_line(tmp_path):
+    (tmp_path / "tabs.eq").write_text("# tab-indented\n\tx^2 + y^2 +\n\t\tsin(z) = 1\n")
+    r = run(["render", "tabs.eq", "-o", "tabs.png"], tmp_path)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    first, shown, caret = r.stderr.splitlines()
+    assert first.startswith("algcl: error: tabs.eq:3:3: 'sin'")  # column 3: two tabs, then 's'
+    assert shown == "    \t\tsin(z) = 1" and caret == "    \t\t^"
+    assert not (tmp_path / "tabs.png").exists()
+
+
 @pytest.mark.parametrize("args, code, words", [
     (["render", "nothing-here.eq", "-o", "x.png"], 1, "no such file"),
     (["render", "sphere", "-o", "x.unknownformat"], 1, "cannot write"),

@@ -85,5 +85,35 @@ def test_error_shows_the_line_and_a_caret():
     assert lines[2].index("^") - 4 == info.value.col - 1
 
 
+@pytest.mark.parametrize("tabs", [1, 2, 8])
+def test_the_caret_keeps_the_tabs_before_it(tabs):
+    # Columns count characters (a tab is one); the caret line repeats the tabs, so it lines up
+    # at any tab width.
+    with pytest.raises(EqError) as info:
+        parse_source("x^2 + y^2 +\n\t\tz^2 +\t$ = 1\n", "t.eq")
+    err = info.value
+    assert (err.line, err.col) == (2, 9)  # two tabs, "z^2 +", a tab, then the "$"
+    _, shown, caret = str(err).splitlines()
+    assert shown == "    \t\tz^2 +\t$ = 1" and caret == "    \t\t     \t^"
+    assert caret.expandtabs(tabs).index("^") == shown.expandtabs(tabs).index("$")
+
+
+@pytest.mark.parametrize("text, shown", [
+    ("x^2 +\r\n  y + $\r\n", "  y + $"),  # CRLF line ends
+    ("x^2\r+ y\n  y + $", "  y + $"),  # a lone carriage return is white space, not a line end
+    ("x^2\x0c+ y\n  y + $", None),  # a form feed is an unexpected character on line 1
+])
+def test_the_line_shown_is_the_line_meant(text, shown):
+    with pytest.raises(EqError) as info:
+        parse_source(text, "c.eq")
+    lines = str(info.value).splitlines()
+    if shown is None:
+        assert lines[0].startswith("c.eq:1:4: unexpected character '\\x0c'")
+        assert lines[1] == "    x^2?+ y" and lines[2] == "       ^"
+    else:
+        assert lines[0].startswith("c.eq:2:7: ") and lines[1] == "    " + shown
+        assert lines[2].index("^") == lines[1].index("$")
+
+
 def test_a_byte_order_mark_is_not_a_character():
     assert parse_source("\ufeffx^2 + y^2 + z^2 - 1").variables == ("x", "y", "z")
