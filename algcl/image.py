@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-@dataclass
+@dataclass(repr=False)  # the generated repr would print every array in full
 class Image:
     """A rendered picture. ``rgba`` is linear float RGB plus coverage (1 where a ray hit);
     ``depth`` the distance along each ray (``inf`` on a miss); ``normal`` the unit normal facing
@@ -17,6 +17,8 @@ class Image:
     ...             np.zeros((2, 3, 3), np.float32))
     >>> img.width, img.height
     (3, 2)
+    >>> img
+    <algcl.Image 3x2: 0.0% of pixels hit>
     """
 
     rgba: np.ndarray
@@ -37,6 +39,22 @@ class Image:
         """Where a ray met the surface (a boolean mask)."""
         return np.isfinite(self.depth)
 
+    def __repr__(self) -> str:
+        """One line: the size, the share of pixels hit and, where the metadata says, what was
+        rendered and how (the arrays are ``rgba``, ``depth`` and ``normal``)."""
+        m = {str(k): str(v) for k, v in dict(self.metadata or {}).items()}
+        where = " ".join(filter(None, [
+            f"from {m['file']}" if m.get("file", "<text>") != "<text>" else "",  # not algcl.parse's
+            f"({m.get('sweep') or m.get('parameters')})" if m.get("sweep") or m.get("parameters") else "",
+            f"(a contact sheet of {m['frames'].count(', ') + 1} frames)" if m.get("frames") else ""]))
+        how = [f"{m['solver']} solver" if m.get("solver") else "", m.get("precision", ""),
+               f"effects: {m['effects']}" if m.get("effects", "none") != "none" else "",
+               f"{float(m['render_seconds']):.3f} s" if _is_number(m.get("render_seconds")) else "",
+               f"on {m['device']}" if m.get("device") else ""]
+        hit = f"{self.hits.mean():.1%} of pixels hit" if self.depth.size else "no pixels"
+        text = f"<algcl.Image {self.width}x{self.height}{' ' + where if where else ''}: {hit}"
+        return ", ".join([text, *filter(None, how)]) + ">"
+
     def save(self, path: str) -> None:
         """Write the image; the format follows the extension (``.exr`` keeps every channel)."""
         from .write import write_image
@@ -47,3 +65,11 @@ class Image:
         from .write import png_bytes
 
         return png_bytes(self)
+
+
+def _is_number(text) -> bool:
+    try:
+        float(text)
+    except (TypeError, ValueError):
+        return False
+    return True

@@ -179,3 +179,17 @@ def test_renders_trace_packets_where_the_effects_allow(sphere):
     lanes = lanes_for(context_for(None), "double")
     assert sphere.render(8, 8).metadata["lanes"] == str(lanes)
     assert sphere.render(8, 8, shadows=True).metadata["lanes"] == "1"
+
+
+def test_an_image_repr_is_one_short_line(sphere):
+    img = sphere.render(32, 24, precision="double")
+    text = repr(img)
+    assert text.startswith("<algcl.Image 32x24: ") and text.endswith(">"), text  # algcl.parse: no file
+    assert repr(algcl.load("sphere").render(8, 8)).startswith("<algcl.Image 8x8 from sphere: ")
+    assert f"{img.hits.mean():.1%} of pixels hit" in text
+    assert f"{img.metadata['solver']} solver, double" in text and img.metadata["device"] in text
+    assert "\n" not in text and "array" not in text and len(text) < 200
+    assert str(img) == text
+    assert img._repr_png_().startswith(b"\x89PNG")  # notebooks still show the picture
+    bare = algcl.Image(np.zeros((2, 3, 4)), np.full((2, 3), np.inf), np.zeros((2, 3, 3)), {"frames": 1})
+    assert repr(bare) == "<algcl.Image 3x2 (a contact sheet of 1 frames): 0.0% of pixels hit>"
