@@ -390,7 +390,7 @@ class Scene:
         >>> load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]]).round(12).tolist()
         [4.0]
         """
-        o, d = self._rays(origins), self._rays(directions)
+        o, d = self._rays(origins, "origins"), self._rays(directions, "directions")
         if o.shape != d.shape:
             raise AlgclError(f"origins {o.shape} and directions {d.shape} must have the same shape")
         if not (math.isfinite(tmin) and tmax > tmin):
@@ -405,6 +405,8 @@ class Scene:
         context, program, _, precision, lanes = self._program(solver, precision, device, None, lanes)
         tol = self._tolerance({"tolerance": tolerance}, precision)
         dtype = np.float64 if precision == "double" else np.float32
+        if dtype is np.float32:  # a finite double past float's range would become inf unnoticed
+            _fits_float(o, "origins"), _fits_float(d, "directions")
         return run_per_item(context, program, "intersect", dtype, [o, d, self._param_vector(params)],
                             [dtype(tmin), dtype(tmax), dtype(tol)], (len(o),), lanes, rows=2)
 
@@ -416,7 +418,7 @@ class Scene:
         >>> load("sphere").coefficients([[0, 0, -5]], [[0, 0, 1]]).tolist()
         [[24.0, -10.0, 1.0]]
         """
-        o, d = self._rays(origins), self._rays(directions)
+        o, d = self._rays(origins, "origins"), self._rays(directions, "directions")
         context, program, _, precision, _ = self._program(None, precision, device)
         dtype = np.float64 if precision == "double" else np.float32
         a = run_per_item(context, program, "coefficients", dtype, [o, d, self._param_vector(params)],
@@ -430,7 +432,7 @@ class Scene:
         >>> load("sphere").gradient([[1, 2, 3]]).tolist()
         [[2.0, 4.0, 6.0]]
         """
-        x = self._rays(points)
+        x = self._rays(points, "points")
         context, program, _, precision, _ = self._program(None, precision, device)
         dtype = np.float64 if precision == "double" else np.float32
         return run_per_item(context, program, "gradient", dtype, [x, self._param_vector(params)],
@@ -441,17 +443,34 @@ class Scene:
             raise AlgclError(f"this surface has {len(self.surface.part_degrees)} factor(s); no part {part}")
         return part
 
-    def _rays(self, values) -> np.ndarray:
+    def _rays(self, values, what: str) -> np.ndarray:
+        """*values* as an (N, n) array of finite floats, or an error naming *what* and, for a value
+        that is not finite (which the kernels would turn into a silent ``inf``), the first bad row."""
         n = self.surface.dimension
         try:
             a = np.asarray(values, np.float64)
         except (TypeError, ValueError):
-            raise AlgclError(f"expected an array of numbers of shape (N, {n})") from None
+            raise AlgclError(f"{what}: expected an array of numbers of shape (N, {n})") from None
         if a.size == 0:
             return np.zeros((0, n))
         if a.ndim != 2 or a.shape[1] != n:
-            raise AlgclError(f"expected an array of shape (N, {n}), got {a.shape}")
+            raise AlgclError(f"{what}: expected an array of shape (N, {n}), got {a.shape}")
+        finite = np.isfinite(a)
+        if not finite.all():
+            i = int(np.flatnonzero(~finite.all(axis=1))[0])
+            row = ", ".join(f"{x:g}" for x in a[i])
+            raise AlgclError(f"{what}[{i}] = [{row}] is not finite (row {i} of {len(a)}, the first "
+                             "such; every value must be a finite number)")
         return a
+
+
+def _fits_float(a: np.ndarray, what: str) -> None:
+    big = np.abs(a) > np.finfo(np.float32).max
+    if big.any():
+        i = int(np.flatnonzero(big.any(axis=1))[0])
+        row = ", ".join(f"{x:g}" for x in a[i])
+        raise AlgclError(f"{what}[{i}] = [{row}] is too large for float precision (row {i} of {len(a)}, "
+                         "the first such); use precision='double'")
 
 
 # --- checking render settings: each mistake is one line naming the setting ---------------------

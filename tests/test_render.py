@@ -193,3 +193,32 @@ def test_an_image_repr_is_one_short_line(sphere):
     assert img._repr_png_().startswith(b"\x89PNG")  # notebooks still show the picture
     bare = algcl.Image(np.zeros((2, 3, 4)), np.full((2, 3), np.inf), np.zeros((2, 3, 3)), {"frames": 1})
     assert repr(bare) == "<algcl.Image 3x2 (a contact sheet of 1 frames): 0.0% of pixels hit>"
+
+
+@pytest.mark.parametrize("precision", ["double", "float", "mixed"])
+def test_rays_that_are_not_finite_are_refused(sphere, precision):
+    o = np.tile([0.0, 0.0, -5.0], (6, 1))
+    d = np.tile([0.0, 0.0, 1.0], (6, 1))
+    assert np.isfinite(sphere.intersect(o, d, precision=precision)).all()
+    bad = o.copy()
+    bad[4, 1], bad[5, 0] = np.nan, np.inf
+    with pytest.raises(AlgclError, match=r"^origins\[4\] = \[0, nan, -5\] is not finite \(row 4 of 6, "):
+        sphere.intersect(bad, d, precision=precision)
+    bad = d.copy()
+    bad[2, 0] = -np.inf
+    with pytest.raises(AlgclError, match=r"^directions\[2\] = \[-inf, 0, 1\] is not finite"):
+        sphere.intersect(o, bad, precision=precision)
+
+
+def test_points_and_coefficient_rays_that_are_not_finite_are_refused(sphere):
+    with pytest.raises(AlgclError, match=r"^points\[1\] = \[1, nan, 0\] is not finite"):
+        sphere.gradient([[0, 0, 1], [1, np.nan, 0]])
+    with pytest.raises(AlgclError, match=r"^origins\[0\] = \[inf, 0, 0\] is not finite"):
+        sphere.coefficients([[np.inf, 0, 0]], [[0, 0, 1]])
+
+
+def test_rays_too_large_for_float_are_refused_in_float(sphere):
+    o, d = [[0, 0, -5], [0, 1e39, -5]], [[0, 0, 1], [0, 0, 1]]
+    assert sphere.intersect(o, d, precision="double")[1] == np.inf  # a finite ray that misses
+    with pytest.raises(AlgclError, match=r"^origins\[1\] = \[0, 1e\+39, -5\] is too large for float"):
+        sphere.intersect(o, d, precision="float")
