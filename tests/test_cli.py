@@ -42,12 +42,24 @@ def test_parse_error_is_one_clear_message(tmp_path):
     assert not (tmp_path / "bad.png").exists()
 
 
+def test_parse_error_caret_under_a_tab_indented_line(tmp_path):
+    (tmp_path / "tabs.eq").write_text("# tab-indented\n\tx^2 + y^2 +\n\t\tsin(z) = 1\n")
+    r = run(["render", "tabs.eq", "-o", "tabs.png"], tmp_path)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    first, shown, caret = r.stderr.splitlines()
+    assert first.startswith("algcl: error: tabs.eq:3:3: 'sin'")  # column 3: two tabs, then 's'
+    assert shown == "    \t\tsin(z) = 1" and caret == "    \t\t^"
+    assert not (tmp_path / "tabs.png").exists()
+
+
 @pytest.mark.parametrize("args, code, words", [
     (["render", "nothing-here.eq", "-o", "x.png"], 1, "no such file"),
     (["render", "sphere", "-o", "x.unknownformat"], 1, "cannot write"),
     (["render", "sphere", "-o", "no/such/dir/x.png"], 1, "does not exist"),
     (["render", "sphere", "-o", "x.png", "--param", "mu=1"], 1, "unknown parameter 'mu'"),
     (["render", "sphere", "-o", "x.png", "--param", "mu=nan"], 2, "finite number"),
+    (["render", "kummer-family", "-o", "x.png", "--param", "mu=1", "--param", "mu=1.2"], 1,
+     "parameter 'mu' is given twice (--param mu=1 and --param mu=1.2)"),
     (["render", "sphere", "-o", "x.png", "--size", "0x5"], 2, "from 1 to 32768"),
     (["render", "sphere", "-o", "x.png", "--solver", "newton"], 2, "invalid choice"),
     (["render", "sphere", "-o", "x.png", "--device", "no-such-device"], 1, "no OpenCL device matches"),
@@ -77,6 +89,8 @@ def test_impossible_values_are_clear_errors(tmp_path, eq, words):
     ("clip = -1", "the clip radius must be positive"), ("fov = 200", "the field of view"),
     ("solver = nope", "unknown solver 'nope'"), ("tolerance = 5", "the tolerance must be between 0 and 1"),
     ("mode = foo", "unknown mode 'foo'"), ("box = 1, 0, 1", "the box's half-widths must be positive"),
+    ("shininess = 2.5", "'shininess' must be a whole number from 0 to 10000, not 2.5"),
+    ("shininess = -1", "'shininess' must be a whole number from 0 to 10000, not -1"),
 ])
 def test_a_bad_view_setting_is_named_at_its_place(tmp_path, setting, words):
     (tmp_path / "v.eq").write_text(f"# a sphere\nview {setting}\nx^2 + y^2 + z^2 - 1\n")
@@ -120,3 +134,23 @@ def test_ctrl_c_stops_without_output(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert os.listdir(tmp_path) == []
+
+
+def test_version(tmp_path, monkeypatch):
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as installed
+
+    import algcl
+    import algcl.cli
+
+    r = run(["--version"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == f"algcl {installed('algcl')}\n" and installed("algcl") == algcl.__version__
+
+    def missing(name):
+        raise PackageNotFoundError(name)
+
+    monkeypatch.setattr("importlib.metadata.version", missing)  # a checkout that was never installed
+    assert algcl.cli.version() == f"{algcl.__version__} (not installed)"
+    monkeypatch.setattr("importlib.metadata.version", lambda name: "0.0.1")
+    assert algcl.cli.version() == f"{algcl.__version__} (the installed algcl's metadata says 0.0.1)"
