@@ -1,7 +1,8 @@
 /* Shading a hit: Blinn-Phong under directional and point lights, optionally shadowed, with the
- * intersection curves drawn over it. Lane-generic (kernels/lanes.cl), shadow rays included. Shading
- * happens in the 3-flat that the image's rays span (for 3 coordinates, the space itself): the gradient, view and light vectors are projected onto its
- * orthonormal basis B, so a slice of a hypersurface is lit like the 3-D surface it is.
+ * intersection curves drawn over it. Lane-generic (kernels/lanes.cl), shadow rays included.
+ * Shading happens in the 3-flat that the image's rays span (for 3 coordinates, the space itself):
+ * the gradient, view and light vectors are projected onto its orthonormal basis B, so a slice of a
+ * hypersurface is lit like the 3-D surface it is.
  */
 
 /* Add a light of colour c from the unit direction L to the diffuse and specular sums, in the lanes
@@ -127,7 +128,8 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
         const realW Llen = sqrt(dot3(L, L));
         maskW lit = hit;
 #if SHADOWS
-        lit = lit && !in_shadow(s, x, part, nrm, L, (realW)1, lit); /* unnormalised, L reaches the light at 1 */
+        /* unnormalised, L reaches the light at 1 */
+        lit = lit && !in_shadow(s, x, part, nrm, L, (realW)1, lit);
 #endif
         UNROLL for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
         add_light(L, light + N, nrm, view, shininess, lit, diffuse, specular);
