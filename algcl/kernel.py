@@ -78,15 +78,16 @@ def solver_for(solver: str | None, degree: int, precision: str = "double") -> st
     at this precision."""
     if solver in (None, "auto"):
         # Every solver passes the certified suite's bars in double (docs/solvers.md), so there this
-        # is speed: the closed forms up to degree 4 (in packets, where renders run, 1.05-1.4x
-        # Yuksel's chain on the quartics; one ray a work-item 0.85-0.95x), the paper's isolator
-        # above (where it and the chain are both lane-synchronous, neither is the faster
-        # everywhere: benchmarks/packets.py). In float the cubic and quartic formulas lose more
-        # (Steiner's random rays: 99.3% agreement against yuksel's 99.5% and descartes' 99.7%), so
-        # at degree 3-4 the chain, at 0.7-0.8x the speed.
+        # is speed in the render's packets (benchmarks/packets.py): the closed forms up to degree 4
+        # (Kummer 19.4 Mrays/s against 10.7-13.4 for the chain and the isolators), the paper's
+        # isolator above (Barth, Endrass, Chmutov 16: 1.0-1.1x the Bernstein isolator, 1.5-2.4x the
+        # chain). In float the cubic and quartic formulas lose more (Steiner: 0.18% of a picture's
+        # pixels differ from the double reference, against 0.02% for the chain and the isolators;
+        # `algcl accuracy`), so at degree 3 the chain and at 4 the isolator (Kummer, Steiner and
+        # the torus 1.15-1.35x the chain's speed; on the cusp the chain is 1.15x the isolator).
         if degree <= 2 or (degree <= 4 and precision != "float"):
             return "closed"
-        return "yuksel" if degree <= 4 else "descartes"
+        return "yuksel" if degree == 3 else "descartes"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")
     if degree > SOLVERS[solver]:
