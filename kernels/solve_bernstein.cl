@@ -27,7 +27,7 @@ realW first_root(const realW *a, real tol)
     realW lo = 0, width = 1;
     const int max_level = bisection_levels(tol);
     /* Power to Bernstein basis on [0, 1]: b[i] = sum_{j<=i} C(i,j)/C(n,j) a[j]. */
-    for (int i = 0; i <= DEG; ++i) {
+    UNROLL for (int i = 0; i <= DEG; ++i) {
         realW sum = 0;
         real c_ij = 1, c_nj = 1; /* C(i, j) and C(n, j), from j = 0 */
         for (int j = 0; j <= i; ++j) {
@@ -79,21 +79,21 @@ realW first_root(const realW *a, real tol)
             /* de Casteljau at 1/2: row r of the triangle starts the left half's b[r] and ends the
              * right half's b[n - r]. The left half stays in b, the right half goes on the stack. */
             realW row[DEG + 1], left[DEG + 1], right[DEG + 1];
-            for (int i = 0; i <= DEG; ++i) row[i] = b[i];
-            for (int r = 0; r <= DEG; ++r) {
+            UNROLL for (int i = 0; i <= DEG; ++i) row[i] = b[i];
+            UNROLL for (int r = 0; r <= DEG; ++r) {
                 left[r] = row[0];
                 right[DEG - r] = row[DEG - r];
-                for (int i = 0; i < DEG - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
+                UNROLL for (int i = 0; i < DEG - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
             }
-            for (int i = 0; i < LANES; ++i) {
+            UNROLL for (int i = 0; i < LANES; ++i) {
                 if (!LANE_INT(bisect, i)) continue;
                 const int t = LANE_INT(top, i);
-                for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
+                UNROLL for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
                 LANE(stack_lo[t], i) = LANE(lo, i) + (real)0.5 * LANE(width, i);
                 LANE(stack_width[t], i) = (real)0.5 * LANE(width, i);
                 LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
             }
-            for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], left[k], bisect);
+            UNROLL for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], left[k], bisect);
             top = SELECT(top, top + 1, bisect);
             width = SELECT(width, (real)0.5 * width, bisect);
             level = SELECT(level, level + 1, bisect);
@@ -104,10 +104,10 @@ realW first_root(const realW *a, real tol)
         const maskW pop = next && top > 0;
         if (ANY(pop)) {
             top = SELECT(top, top - 1, pop);
-            for (int i = 0; i < LANES; ++i) {
+            UNROLL for (int i = 0; i < LANES; ++i) {
                 if (!LANE_INT(pop, i)) continue;
                 const int t = LANE_INT(top, i);
-                for (int k = 0; k <= DEG; ++k) LANE(b[k], i) = LANE(stack[t][k], i);
+                UNROLL for (int k = 0; k <= DEG; ++k) LANE(b[k], i) = LANE(stack[t][k], i);
                 LANE(lo, i) = LANE(stack_lo[t], i);
                 LANE(width, i) = LANE(stack_width[t], i);
                 LANE_INT(level, i) = LANE_INT(stack_level[t], i);

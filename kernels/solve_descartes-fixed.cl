@@ -91,9 +91,9 @@ ulongW shifted(longW x, longW s)
 void normalise_fixed(longW *q)
 {
     ulongW bits = 0;
-    for (int k = 0; k <= DEG; ++k) bits |= magnitude(q[k]);
+    UNROLL for (int k = 0; k <= DEG; ++k) bits |= magnitude(q[k]);
     const longW s = SELECT((longW)FIXED_BITS - bit_length(bits), (longW)0, bits == 0);
-    for (int k = 0; k <= DEG; ++k) q[k] = AS_LONGW(shifted(q[k], s));
+    UNROLL for (int k = 0; k <= DEG; ++k) q[k] = AS_LONGW(shifted(q[k], s));
 }
 
 /* The left half, normalised: q_k 2^(n-k-r), r chosen so that the largest has FIXED_BITS bits. The
@@ -102,15 +102,15 @@ void normalise_fixed(longW *q)
 void halve_fixed(longW *q)
 {
     ulongW bits = 0;
-    for (int k = 0; k <= DEG; ++k) bits |= magnitude(q[k]) >> k;
+    UNROLL for (int k = 0; k <= DEG; ++k) bits |= magnitude(q[k]) >> k;
     const longW r = DEG + bit_length(bits) - FIXED_BITS;
-    for (int k = 0; k <= DEG; ++k) q[k] = AS_LONGW(shifted(q[k], DEG - k - r));
+    UNROLL for (int k = 0; k <= DEG; ++k) q[k] = AS_LONGW(shifted(q[k], DEG - k - r));
 }
 
 /* p(x) <- p(x + 1) in place: n(n+1)/2 additions, exact within the headroom. */
 void taylor_shift1_fixed(longW *c)
 {
-    for (int i = 0; i < DEG; ++i)
+    UNROLL for (int i = 0; i < DEG; ++i)
         for (int j = DEG - 1; j >= i; --j)
             c[j] += c[j + 1];
 }
@@ -119,11 +119,11 @@ void taylor_shift1_fixed(longW *c)
 intW fixed_variations(const longW *q)
 {
     longW b[DEG + 1];
-    for (int k = 0; k <= DEG; ++k) b[k] = q[DEG - k];
+    UNROLL for (int k = 0; k <= DEG; ++k) b[k] = q[DEG - k];
     taylor_shift1_fixed(b);
     intW count = 0;
     longW last = 0;
-    for (int k = 0; k <= DEG; ++k) {
+    UNROLL for (int k = 0; k <= DEG; ++k) {
         const longW nonzero = b[k] != 0; /* a mask of longs, as comparisons of longs give */
         count = SELECT(count, count + 1, MASK_OF_LONG(nonzero && last != 0 && (b[k] < 0) != (last < 0)));
         last = SELECT(last, b[k], nonzero);
@@ -136,10 +136,10 @@ intW fixed_variations(const longW *q)
 maskW quantise_fixed(const realW *a, longW *q)
 {
     realW big = 0;
-    for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
+    UNROLL for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
     const maskW finite = big > 0 && !isinf(big);
     const exponentW e = FIXED_BITS - 1 - ilogb(SELECT((realW)1, big, finite));
-    for (int k = 0; k <= DEG; ++k)
+    UNROLL for (int k = 0; k <= DEG; ++k)
         q[k] = SELECT((longW)0, TO_LONGW(rint(ldexp(a[k], e))), LONG_MASK(finite));
     return finite;
 }
@@ -215,19 +215,19 @@ realW first_root(const realW *a, real tol)
         if (ANY(split)) {
             /* Bisect: continue in the left half, keep the right half for later. */
             longW left[DEG + 1], right[DEG + 1];
-            for (int k = 0; k <= DEG; ++k) left[k] = q[k];
+            UNROLL for (int k = 0; k <= DEG; ++k) left[k] = q[k];
             halve_fixed(left);
-            for (int k = 0; k <= DEG; ++k) right[k] = left[k];
+            UNROLL for (int k = 0; k <= DEG; ++k) right[k] = left[k];
             taylor_shift1_fixed(right);
             normalise_fixed(right);
-            for (int i = 0; i < LANES; ++i) {
+            UNROLL for (int i = 0; i < LANES; ++i) {
                 if (!LANE_INT(split, i)) continue;
                 const int t = LANE_INT(top, i);
-                for (int k = 0; k <= DEG; ++k) LANE_LONG(stack[t][k], i) = LANE_LONG(right[k], i);
+                UNROLL for (int k = 0; k <= DEG; ++k) LANE_LONG(stack[t][k], i) = LANE_LONG(right[k], i);
                 LANE_ULONG(stack_pos[t], i) = 2 * LANE_ULONG(pos, i) + 1;
                 LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
             }
-            for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], LONG_MASK(split));
+            UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], LONG_MASK(split));
             top = SELECT(top, top + 1, split);
             pos = SELECT(pos, 2 * pos, LONG_MASK(split));
             level = SELECT(level, level + 1, split);
@@ -236,9 +236,9 @@ realW first_root(const realW *a, real tol)
             if (ANY(leftmost)) {
                 realW scaled[DEG + 1];
                 longW fresh[DEG + 1];
-                for (int k = 0; k <= DEG; ++k) scaled[k] = ldexp(a[k], TO_EXPONENTW(-k * level));
+                UNROLL for (int k = 0; k <= DEG; ++k) scaled[k] = ldexp(a[k], TO_EXPONENTW(-k * level));
                 const longW take = LONG_MASK(leftmost && quantise_fixed(scaled, fresh));
-                for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], fresh[k], take);
+                UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], fresh[k], take);
             }
         }
         /* No root here: the next right half, or none left. */
@@ -247,10 +247,10 @@ realW first_root(const realW *a, real tol)
         const maskW pop = next && top > 0;
         if (ANY(pop)) {
             top = SELECT(top, top - 1, pop);
-            for (int i = 0; i < LANES; ++i) {
+            UNROLL for (int i = 0; i < LANES; ++i) {
                 if (!LANE_INT(pop, i)) continue;
                 const int t = LANE_INT(top, i);
-                for (int k = 0; k <= DEG; ++k) LANE_LONG(q[k], i) = LANE_LONG(stack[t][k], i);
+                UNROLL for (int k = 0; k <= DEG; ++k) LANE_LONG(q[k], i) = LANE_LONG(stack[t][k], i);
                 LANE_ULONG(pos, i) = LANE_ULONG(stack_pos[t], i);
                 LANE_INT(level, i) = LANE_INT(stack_level[t], i);
             }

@@ -28,7 +28,7 @@
 /* In the lanes of m: u loses its leading coefficient (each coefficient moves up one place). */
 void drop_leading(realW *u, maskW m)
 {
-    for (int j = 0; j < DEG; ++j) u[j] = SELECT(u[j], u[j + 1], m);
+    UNROLL for (int j = 0; j < DEG; ++j) u[j] = SELECT(u[j], u[j + 1], m);
     u[DEG] = SELECT(u[DEG], (realW)0, m);
 }
 
@@ -37,11 +37,11 @@ void drop_leading(realW *u, maskW m)
 intW sturm_sequence(const realW *a, realW seq[DEG + 1][DEG + 1], intW *deg)
 {
     realW big = 0;
-    for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
+    UNROLL for (int k = 0; k <= DEG; ++k) big = fmax(big, fabs(a[k]));
     const maskW nonzero = big != 0;
     const realW unit = SELECT((realW)1, big, nonzero);
-    for (int j = 0; j <= DEG; ++j) seq[0][j] = a[DEG - j] / unit;
-    for (int k = 0; k <= DEG; ++k) deg[k] = 0;
+    UNROLL for (int j = 0; j <= DEG; ++j) seq[0][j] = a[DEG - j] / unit;
+    UNROLL for (int k = 0; k <= DEG; ++k) deg[k] = 0;
     deg[0] = DEG;
     for (;;) { /* a leading coefficient at rounding level: p is of lower degree */
         const maskW lower = nonzero && deg[0] > 0 && fabs(seq[0][0]) <= REAL_EPS;
@@ -51,7 +51,7 @@ intW sturm_sequence(const realW *a, realW seq[DEG + 1][DEG + 1], intW *deg)
     }
     intW count = SELECT((intW)0, SELECT((intW)2, (intW)1, deg[0] == 0), nonzero);
     deg[1] = SELECT((intW)0, deg[0] - 1, count == 2);
-    for (int j = 0; j <= DEG; ++j) /* p' */
+    UNROLL for (int j = 0; j <= DEG; ++j) /* p' */
         seq[1][j] = SELECT((realW)0, TO_REALW(deg[0] - j) * seq[0][j], count == 2 && j < deg[0]);
     maskW building = count == 2;
     for (int c = 2; c <= DEG; ++c) {
@@ -61,16 +61,16 @@ intW sturm_sequence(const realW *a, realW seq[DEG + 1][DEG + 1], intW *deg)
         const intW du = deg[c - 2], dv = deg[c - 1];
         const realW *v = seq[c - 1];
         realW r[DEG + 1];
-        for (int j = 0; j <= DEG; ++j) r[j] = seq[c - 2][j];
+        UNROLL for (int j = 0; j <= DEG; ++j) r[j] = seq[c - 2][j];
         for (int i = 0; ANY(building && i <= du - dv); ++i) {
             const maskW step = building && i <= du - dv;
             const realW q = r[0] / v[0];
-            for (int j = 0; j <= DEG; ++j) r[j] = SELECT(r[j], r[j] - q * v[j], step && j <= dv);
+            UNROLL for (int j = 0; j <= DEG; ++j) r[j] = SELECT(r[j], r[j] - q * v[j], step && j <= dv);
             drop_leading(r, step);
         }
         realW scale = 0, rbig = 0;
-        for (int j = 0; j <= DEG; ++j) scale = fmax(scale, fabs(seq[c - 2][j]));
-        for (int j = 0; j <= DEG; ++j) rbig = fmax(rbig, fabs(r[j]));
+        UNROLL for (int j = 0; j <= DEG; ++j) scale = fmax(scale, fabs(seq[c - 2][j]));
+        UNROLL for (int j = 0; j <= DEG; ++j) rbig = fmax(rbig, fabs(r[j]));
         building = building && !(rbig <= STURM_ZERO * scale); /* zero remainder: p has a multiple root */
         intW dr = dv - 1;
         for (;;) {
@@ -79,7 +79,7 @@ intW sturm_sequence(const realW *a, realW seq[DEG + 1][DEG + 1], intW *deg)
             drop_leading(r, lower);
             dr = SELECT(dr, dr - 1, lower);
         }
-        for (int j = 0; j <= DEG; ++j) seq[c][j] = SELECT((realW)0, -r[j] / rbig, building);
+        UNROLL for (int j = 0; j <= DEG; ++j) seq[c][j] = SELECT((realW)0, -r[j] / rbig, building);
         deg[c] = SELECT((intW)0, dr, building);
         count = SELECT(count, (intW)(c + 1), building);
     }
@@ -159,7 +159,7 @@ realW first_root(const realW *a, real tol)
     if (ANY(fallback)) {
         /* The whole packet goes; the other lanes get the constant 1, which it dismisses at once. */
         realW p[DEG + 1];
-        for (int k = 0; k <= DEG; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], fallback);
+        UNROLL for (int k = 0; k <= DEG; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], fallback);
         result = SELECT(result, fallback_first_root(p, tol), fallback);
     }
     return result;
