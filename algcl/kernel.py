@@ -79,15 +79,16 @@ def solver_for(solver: str | None, degree: int, precision: str = "double") -> st
     if solver in (None, "auto"):
         # Every solver passes the certified suite's bars in double (docs/solvers.md), so there this
         # is speed in the render's packets (benchmarks/packets.py): the closed forms up to degree 4
-        # (Kummer 19.4 Mrays/s against 10.7-13.4 for the chain and the isolators), the paper's
-        # isolator above (Barth, Endrass, Chmutov 16: 1.0-1.1x the Bernstein isolator, 1.5-2.4x the
-        # chain). In float the cubic and quartic formulas lose more (Steiner: 0.18% of a picture's
-        # pixels differ from the double reference, against 0.02% for the chain and the isolators;
-        # `algcl accuracy`), so at degree 3 the chain and at 4 the isolator (Kummer, Steiner and
-        # the torus 1.15-1.35x the chain's speed; on the cusp the chain is 1.15x the isolator).
+        # (Kummer 19.4 Mrays/s against 10.2-13.4 for the chain and the isolators), the Bernstein
+        # isolator above (Barth, Endrass, Chmutov 12 and 16: 1.14-1.25x less CPU than the paper's
+        # Descartes isolator, 1.5-2.7x less than the chain). In float the cubic and quartic
+        # formulas lose more (Steiner: 0.18% of a picture's pixels differ from the double
+        # reference, against 0.02% for the chain and the isolators; `algcl accuracy`), so at
+        # degree 3 the chain (the cusp: 1.15x the isolators' speed) and from 4 the isolator
+        # (Kummer, Steiner, torus: 1.2-1.7x the chain; bernstein and descartes within 10%).
         if degree <= 2 or (degree <= 4 and precision != "float"):
             return "closed"
-        return "yuksel" if degree == 3 else "descartes"
+        return "yuksel" if degree == 3 else "bernstein"
     if solver not in SOLVERS:
         raise AlgclError(f"unknown solver '{solver}' (known: auto, {', '.join(SOLVERS)})")
     if degree > SOLVERS[solver]:
