@@ -5,8 +5,8 @@ compiled surface, one solver file, ``trace.cl`` (the first hit along a ray, and 
 kernel) and the render pieces (``render.cl`` and the effects it uses, see `algcl.render.Effects`).
 A program traces LANES rays per work-item as OpenCL vectors (`lanes_for`; ``kernels/lanes.cl``):
 the surface, the solvers (every one lane-synchronous: its lanes step through their searches
-together), ``trace.cl`` and the primary-ray render pieces are written once on the lane types and
-are today's scalar code at LANES 1. A program holds only the effects its scene asks for: their
+together), ``trace.cl`` and every render piece, effects included, are written once on the lane
+types and are the scalar code at LANES 1. A program holds only the effects its scene asks for: their
 ``#if SWITCH`` blocks are resolved here (`with_switches`) and their files included only when used.
 Built programs are kept per context in memory; PoCL caches the binaries on disk.
 
@@ -41,11 +41,12 @@ def kernel_text(name: str) -> str:
 
 def _solvers() -> tuple[dict[str, int], frozenset[str]]:
     """Each solver is one file ``kernels/solve_<name>.cl`` defining
-    ``real first_root(const real *a, real tol)``: the smallest root in (0, 1] of sum a[k] s^k, or
-    NO_ROOT. Its first line says the highest degree it handles, ``// algcl solver: max degree 24``,
-    and ends in ``; lanes`` if the file is lane-generic (``realW first_root(const realW *a, real
-    tol)``, kernels/lanes.cl), and in ``; falls back on NAME`` if it calls another solver's
-    ``first_root`` as ``fallback_first_root`` (`solver_at_degree` pastes that one in)."""
+    ``realW first_root(const realW *a, real tol)`` on the lane types of kernels/lanes.cl: the
+    smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT, per lane. Its first line says the highest
+    degree it handles and that it is lane-generic, ``// algcl solver: max degree 24; lanes`` (every
+    solver is: packet programs refuse one that is not), and ends in ``; falls back on NAME`` if it
+    calls another solver's ``first_root`` as ``fallback_first_root`` (`solver_at_degree` pastes that
+    one in)."""
     found, lane_generic = {}, set()
     for f in resources.files("algcl.kernels").iterdir():
         if f.name.startswith("solve_") and f.name.endswith(".cl"):
@@ -175,24 +176,26 @@ def _next_root_dispatch(degrees: list[int]) -> str:
     """C for rays that start on the surface (secondary.cl): like surface_first_root, but the
     factor the ray starts on has its root at s = 0 divided out (a_0 dropped, the solver run on
     a_1..a_n at one degree less; a plane's quotient is a constant, without roots). In a packet the
-    lanes start on their own factors: a factor's solver runs in full where some lane does not start
-    on it, deflated where some lane does."""
-    def deflated(d):
-        return f"first_root_d{d - 1}(a + 1, tol)" if d > 1 else "(realW)NO_ROOT"
+    lanes start on their own factors: a factor's solver runs in full for the live lanes that do not
+    start on it and deflated for those that do, every other lane given a polynomial without roots
+    (only_in_lanes), so that no lane keeps a packet's search going for an answer thrown away."""
+    def deflated(d):  # a plane's quotient has no roots: its lanes keep NO_ROOT
+        return (f"      if (ANY(on)) {{ only_in_lanes(a + 1, {d - 1}, on, p); "
+                f"s = SELECT(s, first_root_d{d - 1}(p, tol), on); }}\n") if d > 1 else ""
 
     roots = "\n".join(
-        f"    {{ realW a[{d + 1}], s = NO_ROOT; part{k}_coefficients(o, d, prm, a);\n"
-        f"      const maskW on = from == {k};\n"
-        f"      if (ANY(!on)) s = first_root_d{d}(a, tol);\n"
-        f"      if (ANY(on)) s = SELECT(s, {deflated(d)}, on);\n"
+        f"    {{ realW a[{d + 1}], p[{d + 1}], s = NO_ROOT; part{k}_coefficients(o, d, prm, a);\n"
+        f"      const maskW on = live && from == {k}, full = live && !on;\n"
+        f"      if (ANY(full)) {{ only_in_lanes(a, {d}, full, p); s = first_root_d{d}(p, tol); }}\n"
+        f"{deflated(d)}"
         f"      const maskW nearer = s < best;\n"
         f"      best = SELECT(best, s, nearer); *part = SELECT(*part, (intW){k}, nearer); }}"
         for k, d in enumerate(degrees))
     return f"""\
 /* The smallest s in (0, 1] where a factor of P(o + s d) vanishes, o being a point on factor `from`
- * (its root at s = 0 not counted), or NO_ROOT; *part says which factor. */
+ * (its root at s = 0 not counted), or NO_ROOT, in the lanes of `live`; *part says which factor. */
 realW surface_next_root(const realW *o, const realW *d, __global const real *prm, real tol, intW from,
-                        intW *part)
+                        maskW live, intW *part)
 {{
     realW best = NO_ROOT;
 {roots}

@@ -20,7 +20,8 @@ from .camera import Camera
 from .errors import AlgclError
 
 # A band a launch: big enough that launching costs little (16 bands of 64 Ki pixels took 10 ms more
-# than one band of a 1024x1024 frame), small enough that progress shows and Ctrl-C stops soon.
+# than one band of a 1024x1024 frame), small enough that progress shows on big frames (a band of a
+# plain frame takes 0.05-0.3 s here; antialiasing and effects multiply that).
 PIXELS_PER_LAUNCH = 1 << 20
 MODES = ("shaded", "depth", "normals", "mask")
 CLIP_SHAPES = ("sphere", "box", "none")
@@ -200,8 +201,8 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
             # 1024x1024 the copies were 5 ms of a frame); mapping them back makes the writes visible.
             out = [cl.Buffer(context, cl.mem_flags.WRITE_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=a[band])
                    for a in (rgba, depth, normal)]
-            for k, buf in enumerate(out):
-                knl.set_arg(9 + k, buf)
+            for k, buf in enumerate(out, start=knl.num_args - 3):  # the last three: rgba, depth, normal
+                knl.set_arg(k, buf)
             tiles = (-(-width // tile_x), -(-(band.stop - band.start) // tile_y))
             cl.enqueue_nd_range_kernel(queue, knl, tiles, None)
             for host, buf in zip((rgba, depth, normal), out):

@@ -411,8 +411,9 @@ class Scene:
         context, program, _, precision, lanes = self._program(solver, precision, device, None, lanes)
         tol = self._tolerance({"tolerance": tolerance}, precision)
         dtype = np.float64 if precision == "double" else np.float32
-        if dtype is np.float32:  # a finite double past float's range would become inf unnoticed
-            _fits_float(o, "origins"), _fits_float(d, "directions")
+        if dtype is np.float32:
+            _check_float_range(o, "origins")
+            _check_float_range(d, "directions")
         return run_per_item(context, program, "intersect", dtype, [o, d, self._param_vector(params)],
                             [dtype(tmin), dtype(tmax), dtype(tol)], (len(o),), lanes, rows=2)
 
@@ -427,6 +428,9 @@ class Scene:
         o, d = self._rays(origins, "origins"), self._rays(directions, "directions")
         context, program, _, precision, _ = self._program(None, precision, device)
         dtype = np.float64 if precision == "double" else np.float32
+        if dtype is np.float32:
+            _check_float_range(o, "origins")
+            _check_float_range(d, "directions")
         a = run_per_item(context, program, "coefficients", dtype, [o, d, self._param_vector(params)],
                          [np.int32(self._part(part))], (len(o), self.surface.max_part_degree + 1))
         return a[:, :self.surface.part_degrees[part] + 1]
@@ -441,6 +445,8 @@ class Scene:
         x = self._rays(points, "points")
         context, program, _, precision, _ = self._program(None, precision, device)
         dtype = np.float64 if precision == "double" else np.float32
+        if dtype is np.float32:
+            _check_float_range(x, "points")
         return run_per_item(context, program, "gradient", dtype, [x, self._param_vector(params)],
                             [np.int32(self._part(part))], x.shape)
 
@@ -461,22 +467,24 @@ class Scene:
             return np.zeros((0, n))
         if a.ndim != 2 or a.shape[1] != n:
             raise AlgclError(f"{what}: expected an array of shape (N, {n}), got {a.shape}")
-        finite = np.isfinite(a)
-        if not finite.all():
-            i = int(np.flatnonzero(~finite.all(axis=1))[0])
-            row = ", ".join(f"{x:g}" for x in a[i])
-            raise AlgclError(f"{what}[{i}] = [{row}] is not finite (row {i} of {len(a)}, the first "
-                             "such; every value must be a finite number)")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            raise _bad_row(a, bad, what, "is not finite", "every value must be a finite number")
         return a
 
 
-def _fits_float(a: np.ndarray, what: str) -> None:
+def _check_float_range(a: np.ndarray, what: str) -> None:
+    """A finite double past float's range would become inf unnoticed in a float kernel."""
     big = np.abs(a) > np.finfo(np.float32).max
     if big.any():
-        i = int(np.flatnonzero(big.any(axis=1))[0])
-        row = ", ".join(f"{x:g}" for x in a[i])
-        raise AlgclError(f"{what}[{i}] = [{row}] is too large for float precision (row {i} of {len(a)}, "
-                         "the first such); use precision='double'")
+        raise _bad_row(a, big, what, "is too large for float precision", "use precision='double'")
+
+
+def _bad_row(a: np.ndarray, bad: np.ndarray, what: str, problem: str, advice: str) -> AlgclError:
+    """The error naming the first row of *a* with a *bad* value."""
+    i = int(np.flatnonzero(bad.any(axis=1))[0])
+    row = ", ".join(f"{x:g}" for x in a[i])
+    return AlgclError(f"{what}[{i}] = [{row}] {problem} (row {i} of {len(a)}, the first such); {advice}")
 
 
 # --- checking render settings: each mistake is one line naming the setting ---------------------

@@ -4,7 +4,7 @@
 typedef double real;
 #define REAL_EPS DBL_EPSILON
 #define MAXDEPTH 52 /* bisection levels: below 2^-52 of the interval nothing is resolved */
-#define LOST_PAIR_WIDTH 1e-6 /* how far off the axis rounding moves a double root: hidden_double_root */
+#define LOST_PAIR_WIDTH 1e-6 /* how far off the axis rounding moves a double root: hidden_double_root_lanes */
 #define HIDDEN_ROOT_SPAN 4e-6
 #else
 typedef float real;
@@ -55,7 +55,8 @@ real horner(const real *a, int degree, real s) HORNER(real)
 /* p(s) and p'(s) together. */
 real horner_with_derivative(const real *a, int degree, real s, real *dp) HORNER_WITH_DERIVATIVE(real)
 
-/* A Newton step from s, kept only when it lowers |p| (so a good root is never made worse). */
+/* Up to two Newton steps from s, each kept only when it lowers |p| (so a good root is never made
+ * worse). */
 real polish_root(const real *a, int degree, real s)
 {
     for (int it = 0; it < 2; ++it) {

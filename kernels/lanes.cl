@@ -25,7 +25,6 @@
 #define maskW bool
 #define SELECT(a, b, m) ((m) ? (b) : (a)) /* b where m, else a */
 #define ANY(m) (m)
-#define ALL(m) (m)
 #define LANE(v, i) (v) /* lane i of a realW, an lvalue */
 #define LANE_INT(v, i) (v)
 #define TO_REALW(v) ((real)(v))
@@ -82,12 +81,7 @@
 #define ANY_4(m) ANY_2((m).lo | (m).hi)
 #define ANY_8(m) ANY_4((m).lo | (m).hi)
 #define ANY_16(m) ANY_8((m).lo | (m).hi)
-#define ALL_2(m) (((m).s0 & (m).s1) != 0)
-#define ALL_4(m) ALL_2((m).lo & (m).hi)
-#define ALL_8(m) ALL_4((m).lo & (m).hi)
-#define ALL_16(m) ALL_8((m).lo & (m).hi)
 #define ANY(m) VECTOR(ANY_, LANES)(m)
-#define ALL(m) VECTOR(ALL_, LANES)(m)
 #define LANE(v, i) (((real *)&(v))[i])
 #define LANE_INT(v, i) (((lane_int *)&(v))[i])
 #if LANES == 2
@@ -105,7 +99,8 @@
 #define MASK_TRUE ((maskW)-1)
 #define MASK_FALSE ((maskW)0)
 
-/* A real's bit pattern as an unsigned integer of its width, per lane (cbrt_newton's first guess). */
+/* A real's bit pattern as an unsigned integer of its width, per lane (cbrt_newton's first guess, the
+ * exact powers of two below). */
 #ifdef REAL_DOUBLE
 #define BITS_TYPE ulong
 #define BITS_OF as_ulong
@@ -304,7 +299,7 @@ realW cos_third_acos(realW x)
     return c;
 }
 
-/* 2^-ilogb(x) for a normal x > 0, from the exponent bits: PoCL's ilogb and ldexp are library calls,
+/* 2^-ilogb(x) for a normal x > 0 below the top binade, from the exponent bits: PoCL's ilogb and ldexp are library calls,
  * one per lane (11% of Barth's render in the Descartes isolator). Multiplying by it is exact, as
  * ldexp is. Outside the normal range (a subnormal x, inf, NaN) the exponent is clamped: a partial
  * scaling, still exact. */
@@ -337,6 +332,13 @@ int bisection_levels(real tol)
 {
     const int e = (int)((BITS_OF(tol) >> EXPONENT_SHIFT) & EXPONENT_MASK) - (EXPONENT_MASK >> 1);
     return tol > 0 && -e < MAXDEPTH ? (-e > 0 ? -e : 0) : MAXDEPTH;
+}
+
+/* p = a[0..degree] in the lanes of m, the constant 1 elsewhere: a polynomial without roots, which
+ * every solver dismisses at once, for a solver run on a whole packet on behalf of some lanes. */
+void only_in_lanes(const realW *a, int degree, maskW m, realW *p)
+{
+    for (int k = 0; k <= degree; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], m);
 }
 
 realW dot_lanes(const realW *a, const realW *b)

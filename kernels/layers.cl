@@ -11,7 +11,7 @@
 void see_through(const Scene *s, const realW *x0, const realW *d, intW part, realW t_left, realW path,
                  maskW front, maskW hit, realW *rgb)
 {
-    realW alpha = SELECT((realW)s->material[M_OPACITY + 1], (realW)s->material[M_OPACITY], front);
+    realW alpha = side_value(s, M_OPACITY, front);
     realW transmit = 1 - alpha; /* how much of what lies behind still shows */
     UNROLL for (int c = 0; c < 3; ++c) rgb[c] *= alpha;
     realW x[N];
@@ -31,7 +31,7 @@ void see_through(const Scene *s, const realW *x0, const realW *d, intW part, rea
         maskW side;
         surface_colour(s, x, d, part, path, on, c, nrm, &side);
         front = SELECT(front, side, on);
-        alpha = SELECT((realW)s->material[M_OPACITY + 1], (realW)s->material[M_OPACITY], front);
+        alpha = side_value(s, M_OPACITY, front);
         UNROLL for (int k = 0; k < 3; ++k) rgb[k] += SELECT((realW)0, transmit * alpha * c[k], on);
         transmit = SELECT(transmit, transmit * (1 - alpha), on);
         on = on && transmit > 0;

@@ -14,7 +14,7 @@ void mirror(const Scene *s, const realW *x0, const realW *d0, intW part, realW p
 {
     __global const real *B = s->camera + CAM_BASIS;
     /* of what the next bounce sees */
-    realW weight = SELECT((realW)s->material[M_REFLECT + 1], (realW)s->material[M_REFLECT], front);
+    realW weight = side_value(s, M_REFLECT, front);
     UNROLL for (int c = 0; c < 3; ++c) rgb[c] *= 1 - weight;
     realW x[N], d[N], nrm[3];
     UNROLL for (int i = 0; i < N; ++i) {
@@ -53,8 +53,7 @@ void mirror(const Scene *s, const realW *x0, const realW *d0, intW part, realW p
 #if TRANSPARENCY
         see_through(s, x, d, part, t1 - t, path, front, on, c);
 #endif
-        const realW r = bounce < BOUNCES
-            ? SELECT((realW)s->material[M_REFLECT + 1], (realW)s->material[M_REFLECT], front) : (realW)0;
+        const realW r = bounce < BOUNCES ? side_value(s, M_REFLECT, front) : (realW)0;
         UNROLL for (int k = 0; k < 3; ++k) rgb[k] += SELECT((realW)0, weight * (1 - r) * c[k], on);
         weight = SELECT(weight, weight * r, on);
         on = on && weight > 0;

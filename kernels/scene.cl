@@ -59,6 +59,13 @@ void to_flat(__global const real *B, const realW *v, realW *out)
     }
 }
 
+/* A material value given per side ("front, back": M_REFLECT, M_OPACITY), in each lane for the side
+ * it sees. */
+realW side_value(const Scene *s, int at, maskW front)
+{
+    return SELECT((realW)s->material[at + 1], (realW)s->material[at], front);
+}
+
 /* to[k] = from[k] in the lanes of m, k < 3. */
 void select3(realW *to, const realW *from, maskW m)
 {

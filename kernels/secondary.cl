@@ -22,8 +22,7 @@ void from_flat(__global const real *B, const realW *v, realW *out)
 /* The first hit t in (0, t1] along x + t d from a point x on factor `from` of the surface, x itself
  * not counted; INFINITY if none (and in the lanes of a packet with t1 <= 0). Like first_hit, the
  * ray is re-expressed on its interval (here it starts at x, so only the direction is scaled): s in
- * (0, 1]. A lane without an interval solves along d itself (a scaling by 0 would leave the zero
- * polynomial) and its answer is dropped. */
+ * (0, 1]. A lane without an interval takes no part in the solving (surface_next_root's `live`). */
 realW next_hit(const realW *x, const realW *d, realW t1, intW from, __global const real *prm, real tol,
                intW *part)
 {
@@ -31,6 +30,6 @@ realW next_hit(const realW *x, const realW *d, realW t1, intW from, __global con
     const realW scale = SELECT((realW)1, t1, live);
     realW ds[N];
     UNROLL for (int i = 0; i < N; ++i) ds[i] = scale * d[i];
-    const realW s = surface_next_root(x, ds, prm, tol, from, part);
+    const realW s = surface_next_root(x, ds, prm, tol, from, live, part);
     return SELECT((realW)INFINITY, s * t1, live && s <= 1);
 }

@@ -43,7 +43,7 @@ maskW in_shadow(const Scene *s, const realW *x, intW part, const realW *nrm, con
     from_flat(s->camera + CAM_BASIS, L, dir);
     ask = ask && clip_ray(s, x, dir, &t0, &t1);
     if (!ANY(ask)) return MASK_FALSE;
-    intW blocker;
+    intW blocker = 0;
     return ask && isfinite(next_hit(x, dir, SELECT((realW)0, fmin(t1, t_light), ask), part, s->prm, s->tol,
                                     &blocker));
 }
@@ -103,7 +103,7 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
         specular[k] = 0;
     }
 #if DIR_LIGHTS
-    UNROLL for (int l = 0; l < DIR_LIGHTS; ++l) {
+    for (int l = 0; l < DIR_LIGHTS; ++l) { /* not unrolled: with shadows each holds a solve */
         __global const real *light = s->lights + l * LIGHT_SIZE;
         realW L_n[N], L[3];
         UNROLL for (int i = 0; i < N; ++i) L_n[i] = light[i];
@@ -119,7 +119,7 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
     }
 #endif
 #if POINT_LIGHTS
-    UNROLL for (int l = 0; l < POINT_LIGHTS; ++l) {
+    for (int l = 0; l < POINT_LIGHTS; ++l) {
         __global const real *light = s->lights + (DIR_LIGHTS + l) * LIGHT_SIZE;
         realW L_n[N], L[3];
         UNROLL for (int i = 0; i < N; ++i) L_n[i] = light[i] - x[i];

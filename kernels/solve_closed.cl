@@ -238,9 +238,8 @@ realW first_root(const realW *a, real tol)
     UNROLL for (int k = 0; k < DEG; ++k) best = SELECT(best, r[k], r[k] > 0 && r[k] <= 1 && r[k] < best);
     const maskW fallback = !(full_degree && trusted(a, best, lost, tol));
     if (ANY(fallback)) {
-        /* The whole packet goes; the other lanes get the constant 1, which it dismisses at once. */
         realW p[DEG + 1];
-        UNROLL for (int k = 0; k <= DEG; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], fallback);
+        only_in_lanes(a, DEG, fallback, p);
         best = SELECT(best, fallback_first_root(p, tol), fallback);
     }
     return best;

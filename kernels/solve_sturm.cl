@@ -157,9 +157,8 @@ realW first_root(const realW *a, real tol)
     fallback = fallback || contradicted;
     result = SELECT(result, (real)0.5 * (lo + hi), active && !contradicted);
     if (ANY(fallback)) {
-        /* The whole packet goes; the other lanes get the constant 1, which it dismisses at once. */
         realW p[DEG + 1];
-        UNROLL for (int k = 0; k <= DEG; ++k) p[k] = SELECT((realW)(k == 0 ? 1 : 0), a[k], fallback);
+        only_in_lanes(a, DEG, fallback, p);
         result = SELECT(result, fallback_first_root(p, tol), fallback);
     }
     return result;

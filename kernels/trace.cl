@@ -24,7 +24,7 @@ realW first_hit(const realW *o, const realW *d, realW t0, realW t1, __global con
 realW root_bound(const realW *o, const realW *d, __global const real *prm)
 {
     realW a[MAXDEG + 1], bound = 0;
-    UNROLL for (int part = 0; part < NPARTS; ++part) {
+    for (int part = 0; part < NPARTS; ++part) {
         const int n = surface_coefficients(part, o, d, prm, a);
         /* Over each lane's own degree m: its highest non-zero coefficient. */
         maskW higher = MASK_FALSE;

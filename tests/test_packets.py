@@ -1,6 +1,6 @@
 """Ray packets (kernels/lanes.cl): the certified conformance suite's cases for the lane-generic
 solvers, run with `Scene.intersect` tracing LANES rays per work-item, and the maths layer's error
-bounds (kernels/maths.cl).
+bounds (kernels/lanes.cl).
 
 The conformance cases are tests/test_certified.py's own functions, with their ray sets, truth and
 bars, called while ``Scene.intersect`` traces packets: 4 doubles or 8 floats a work-item (PoCL's
@@ -123,10 +123,13 @@ def test_packet_render_matches_the_scalar_render(options):
 
 
 def test_effects_render_in_packets_by_default():
-    """A render with shadows, reflection and transparency runs in packets (the device's lanes),
-    and an impossible lane count is refused."""
+    """A render with shadows, reflection and transparency runs in packets (the device's lanes: 1 on
+    a device that prefers scalars), and an impossible lane count is refused."""
+    from algcl.device import context_for
+    from algcl.kernel import lanes_for
+
     image = algcl.load("sphere").render(8, 8, shadows=True, reflectivity=0.4, opacity=0.5)
-    assert int(image.metadata["lanes"]) > 1
+    assert image.metadata["lanes"] == str(lanes_for(context_for(None), "double"))
     with pytest.raises(AlgclError, match="rays per work-item"):
         algcl.load("sphere").render(8, 8, lanes=3)
 

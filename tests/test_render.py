@@ -222,3 +222,7 @@ def test_rays_too_large_for_float_are_refused_in_float(sphere):
     assert sphere.intersect(o, d, precision="double")[1] == np.inf  # a finite ray that misses
     with pytest.raises(AlgclError, match=r"^origins\[1\] = \[0, 1e\+39, -5\] is too large for float"):
         sphere.intersect(o, d, precision="float")
+    with pytest.raises(AlgclError, match=r"^origins\[1\] = \[0, 1e\+39, -5\] is too large for float"):
+        sphere.coefficients(o, d, precision="float")
+    with pytest.raises(AlgclError, match=r"^points\[0\] = \[1e\+39, 0, 0\] is too large for float"):
+        sphere.gradient([[1e39, 0, 0]], precision="float")
