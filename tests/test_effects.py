@@ -303,7 +303,8 @@ def test_a_plain_program_holds_no_effect_code(sphere):
     barth = algcl.load("barth-sextic").surface
     assert "first_root_d6(" in program_source(barth, "auto", "double")
     assert "first_root_d5(" not in program_source(barth, "auto", "double")
-    assert "first_root_d5(a + 1, tol)" in program_source(barth, "auto", "double", Effects(shadows=True))
+    shadowed = program_source(barth, "auto", "double", Effects(shadows=True))
+    assert "only_in_lanes(a + 1, 5, on, p)" in shadowed and "first_root_d5(p, tol)" in shadowed
 
 
 @pytest.mark.parametrize("effect", list(TURNED_ON) + list(INSTEAD))
