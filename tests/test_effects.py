@@ -269,7 +269,8 @@ def test_output_modes_write_their_channel_and_skip_shading(sphere):
 # Code that only an effect brings (function calls and uses of its values).
 MARKERS = {
     "shadows": ["in_shadow("], "point lights": ["(DIR_LIGHTS + l) * LIGHT_SIZE"],
-    "reflection": ["mirror(", "M_REFLECT +"], "transparency": ["see_through(", "M_OPACITY +"],
+    "reflection": ["mirror(", "side_value(s, M_REFLECT"],
+    "transparency": ["see_through(", "side_value(s, M_OPACITY"],
     "box": ["clip_to_box("], "no clip": ["clip_to_bound(", "root_bound(p"],
     "cut planes": ["cut_by_plane("], "clip surface": ["M_CLIP_OPACITY]"],
     "antialiasing": ["supersample(", "jitter("],
