@@ -22,9 +22,9 @@ realW first_root(const realW *a, real tol)
 {
     /* Per lane: b on the interval [lo, lo + width], width = 2^-level, and the right halves still
      * to search. */
-    realW b[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_lo[MAXDEPTH], stack_width[MAXDEPTH];
+    realW b[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_lo[MAXDEPTH];
     intW stack_level[MAXDEPTH], top = 0, level = 0;
-    realW lo = 0, width = 1;
+    realW lo = 0;
     const int max_level = bisection_levels(tol);
     /* Power to Bernstein basis on [0, 1]: b[i] = sum_{j<=i} C(i,j)/C(n,j) a[j]. */
     UNROLL for (int i = 0; i <= DEG; ++i) {
@@ -40,7 +40,7 @@ realW first_root(const realW *a, real tol)
     realW result = NO_ROOT;
     maskW active = MASK_TRUE; /* lanes without their answer */
     while (ANY(active)) {
-        const realW hi = lo + width;
+        const realW width = half_power(level), hi = lo + width;
         /* A root exactly where the interval starts. */
         const maskW at_start = active && lo > 0 && b[0] == 0;
         result = SELECT(result, lo, at_start);
@@ -90,12 +90,10 @@ realW first_root(const realW *a, real tol)
                 const int t = LANE_INT(top, i);
                 UNROLL for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
                 LANE(stack_lo[t], i) = LANE(lo, i) + (real)0.5 * LANE(width, i);
-                LANE(stack_width[t], i) = (real)0.5 * LANE(width, i);
                 LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
             }
             UNROLL for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], left[k], bisect);
             top = SELECT(top, top + 1, bisect);
-            width = SELECT(width, (real)0.5 * width, bisect);
             level = SELECT(level, level + 1, bisect);
         }
         /* No root here: the next right half, or none left. */
@@ -109,7 +107,6 @@ realW first_root(const realW *a, real tol)
                 const int t = LANE_INT(top, i);
                 UNROLL for (int k = 0; k <= DEG; ++k) LANE(b[k], i) = LANE(stack[t][k], i);
                 LANE(lo, i) = LANE(stack_lo[t], i);
-                LANE(width, i) = LANE(stack_width[t], i);
                 LANE_INT(level, i) = LANE_INT(stack_level[t], i);
             }
         }

@@ -51,9 +51,9 @@ realW first_root(const realW *a, real tol)
 {
     /* Per lane: q on the interval [pos, pos + 1] * width, width = 2^-level, and the right halves
      * still to search. */
-    realW q[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_pos[MAXDEPTH], stack_width[MAXDEPTH];
+    realW q[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_pos[MAXDEPTH];
     intW stack_level[MAXDEPTH], top = 0, level = 0;
-    realW pos = 0, width = 1;
+    realW pos = 0;
     const int max_level = bisection_levels(tol);
 
     UNROLL for (int k = 0; k <= DEG; ++k) q[k] = a[k];
@@ -62,6 +62,7 @@ realW first_root(const realW *a, real tol)
     realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
     maskW active = !at_one; /* lanes without their answer */
     while (ANY(active)) {
+        const realW width = half_power(level);
         /* A root exactly where the interval starts. */
         const maskW at_start = active && pos > 0 && q[0] == 0;
         result = SELECT(result, pos * width, at_start);
@@ -98,13 +99,11 @@ realW first_root(const realW *a, real tol)
                 const int t = LANE_INT(top, i);
                 UNROLL for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
                 LANE(stack_pos[t], i) = 2 * LANE(pos, i) + 1;
-                LANE(stack_width[t], i) = (real)0.5 * LANE(width, i);
                 LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
             }
             UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], bisect);
             top = SELECT(top, top + 1, bisect);
             pos = SELECT(pos, 2 * pos, bisect);
-            width = SELECT(width, (real)0.5 * width, bisect);
             level = SELECT(level, level + 1, bisect);
         }
         /* No root here: the next right half, or none left. */
@@ -118,7 +117,6 @@ realW first_root(const realW *a, real tol)
                 const int t = LANE_INT(top, i);
                 UNROLL for (int k = 0; k <= DEG; ++k) LANE(q[k], i) = LANE(stack[t][k], i);
                 LANE(pos, i) = LANE(stack_pos[t], i);
-                LANE(width, i) = LANE(stack_width[t], i);
                 LANE_INT(level, i) = LANE_INT(stack_level[t], i);
             }
         }
