@@ -207,6 +207,7 @@ realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW 
  * In the lanes of `todo`. */
 realW hidden_double_root_lanes(const realW *a, int degree, realW lo, realW hi, real tol, maskW todo)
 {
+    if (!ANY(todo)) return NO_ROOT;
     realW da[MAXDEG];
     for (int k = 0; k < degree; ++k) da[k] = (k + 1) * a[k + 1];
     const realW flo = horner_lanes(da, degree - 1, lo), fhi = horner_lanes(da, degree - 1, hi);
@@ -299,10 +300,10 @@ realW cos_third_acos(realW x)
     return c;
 }
 
-/* 2^-ilogb(x) for a normal x > 0 below the top binade, from the exponent bits: PoCL's ilogb and ldexp are library calls,
- * one per lane (11% of Barth's render in the Descartes isolator). Multiplying by it is exact, as
- * ldexp is. Outside the normal range (a subnormal x, inf, NaN) the exponent is clamped: a partial
- * scaling, still exact. */
+/* 2^-ilogb(x) for a normal x > 0 below the top binade, from the exponent bits: PoCL's ilogb and
+ * ldexp are library calls, one per lane (11% of Barth's render in the Descartes isolator).
+ * Multiplying by it is exact, as ldexp is. Elsewhere (the top binade, a subnormal x, inf, NaN) the
+ * exponent is clamped: a partial scaling, still exact. */
 #ifdef REAL_DOUBLE
 #define EXPONENT_SHIFT 52
 #define EXPONENT_MASK 0x7ff
@@ -333,6 +334,52 @@ int bisection_levels(real tol)
     const int e = (int)((BITS_OF(tol) >> EXPONENT_SHIFT) & EXPONENT_MASK) - (EXPONENT_MASK >> 1);
     return tol > 0 && -e < MAXDEPTH ? (-e > 0 ? -e : 0) : MAXDEPTH;
 }
+
+/* The isolators' stacks of right halves still to search, one stack per lane: an interval's
+ * coefficients, its position and its level. A lane indexes its stack by its own count, so a push
+ * or a pop copies lane by lane. Written once for the coefficient and position types, as HORNER is:
+ * RealStack (descartes, bernstein) and LongStack (descartes-fixed's 64-bit integers). */
+#define LANE_STACK(Stack, C, P, LANE_C, LANE_P)                                                    \
+typedef struct {                                                                                    \
+    C c[MAXDEPTH][MAXDEG + 1];                                                                      \
+    P pos[MAXDEPTH];                                                                                \
+    intW level[MAXDEPTH];                                                                           \
+} Stack;                                                                                            \
+                                                                                                    \
+/* In the lanes of m: c[0..degree], pos and level onto the lane's stack, whose top grows by one. */ \
+void push_##Stack(Stack *s, maskW m, intW *top, const C *c, int degree, P pos, intW level)         \
+{                                                                                                   \
+    UNROLL for (int i = 0; i < LANES; ++i) {                                                        \
+        if (!LANE_INT(m, i)) continue;                                                              \
+        const int t = LANE_INT(*top, i);                                                            \
+        for (int k = 0; k <= degree; ++k) LANE_C(s->c[t][k], i) = LANE_C(c[k], i);                  \
+        LANE_P(s->pos[t], i) = LANE_P(pos, i);                                                      \
+        LANE_INT(s->level[t], i) = LANE_INT(level, i);                                              \
+    }                                                                                               \
+    *top = SELECT(*top, *top + 1, m);                                                               \
+}                                                                                                   \
+                                                                                                    \
+/* Where the active lanes of `done` have searched their interval: the next right half off the      \
+ * lane's stack into c, pos and level, or, on an empty stack, the end of that lane's search.        \
+ * Returns the lanes still searching. */                                                            \
+maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int degree, P *pos,   \
+                        intW *level)                                                                \
+{                                                                                                   \
+    const maskW pop = active && done && *top > 0;                                                   \
+    if (ANY(pop)) {                                                                                 \
+        *top = SELECT(*top, *top - 1, pop);                                                         \
+        UNROLL for (int i = 0; i < LANES; ++i) {                                                    \
+            if (!LANE_INT(pop, i)) continue;                                                        \
+            const int t = LANE_INT(*top, i);                                                        \
+            for (int k = 0; k <= degree; ++k) LANE_C(c[k], i) = LANE_C(s->c[t][k], i);              \
+            LANE_P(*pos, i) = LANE_P(s->pos[t], i);                                                 \
+            LANE_INT(*level, i) = LANE_INT(s->level[t], i);                                         \
+        }                                                                                           \
+    }                                                                                               \
+    return active && !(done && !pop);                                                               \
+}
+LANE_STACK(RealStack, realW, realW, LANE, LANE)
+LANE_STACK(LongStack, longW, ulongW, LANE_LONG, LANE_ULONG)
 
 /* p = a[0..degree] in the lanes of m, the constant 1 elsewhere: a polynomial without roots, which
  * every solver dismisses at once, for a solver run on a whole packet on behalf of some lanes. */

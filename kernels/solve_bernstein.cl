@@ -22,8 +22,9 @@ realW first_root(const realW *a, real tol)
 {
     /* Per lane: b on the interval [lo, lo + width], width = 2^-level, and the right halves still
      * to search. */
-    realW b[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_lo[MAXDEPTH];
-    intW stack_level[MAXDEPTH], top = 0, level = 0;
+    realW b[DEG + 1];
+    RealStack stack; /* position: lo */
+    intW top = 0, level = 0;
     realW lo = 0;
     const int max_level = bisection_levels(tol);
     /* Power to Bernstein basis on [0, 1]: b[i] = sum_{j<=i} C(i,j)/C(n,j) a[j]. */
@@ -47,13 +48,9 @@ realW first_root(const realW *a, real tol)
         active = active && !at_start;
         const intW v = sign_variations_lanes(b, DEG);
         /* A half of an interval that held roots: was one hidden? */
-        const maskW empty_half = active && v == 0 && level > 0;
-        if (ANY(empty_half)) {
-            const realW s = hidden_double_root_lanes(a, DEG, lo, hi, tol, empty_half);
-            const maskW hidden = empty_half && s != NO_ROOT;
-            result = SELECT(result, s, hidden);
-            active = active && !hidden;
-        }
+        const realW hidden = hidden_double_root_lanes(a, DEG, lo, hi, tol, active && v == 0 && level > 0);
+        result = SELECT(result, hidden, hidden != NO_ROOT);
+        active = active && hidden == NO_ROOT;
         /* A root exactly at s = 1 (elsewhere the next interval starts there and reports it). */
         const maskW at_one = active && v == 0 && b[DEG] == 0 && hi >= 1;
         result = SELECT(result, (realW)1, at_one);
@@ -85,31 +82,12 @@ realW first_root(const realW *a, real tol)
                 right[DEG - r] = row[DEG - r];
                 UNROLL for (int i = 0; i < DEG - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
             }
-            UNROLL for (int i = 0; i < LANES; ++i) {
-                if (!LANE_INT(bisect, i)) continue;
-                const int t = LANE_INT(top, i);
-                UNROLL for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
-                LANE(stack_lo[t], i) = LANE(lo, i) + (real)0.5 * LANE(width, i);
-                LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
-            }
+            push_RealStack(&stack, bisect, &top, right, DEG, lo + (real)0.5 * width, level + 1);
             UNROLL for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], left[k], bisect);
-            top = SELECT(top, top + 1, bisect);
             level = SELECT(level, level + 1, bisect);
         }
         /* No root here: the next right half, or none left. */
-        const maskW next = active && !bisect;
-        active = active && !(next && top == 0);
-        const maskW pop = next && top > 0;
-        if (ANY(pop)) {
-            top = SELECT(top, top - 1, pop);
-            UNROLL for (int i = 0; i < LANES; ++i) {
-                if (!LANE_INT(pop, i)) continue;
-                const int t = LANE_INT(top, i);
-                UNROLL for (int k = 0; k <= DEG; ++k) LANE(b[k], i) = LANE(stack[t][k], i);
-                LANE(lo, i) = LANE(stack_lo[t], i);
-                LANE_INT(level, i) = LANE_INT(stack_level[t], i);
-            }
-        }
+        active = next_from_RealStack(&stack, active, !bisect, &top, b, DEG, &lo, &level);
     }
     return result;
 }

@@ -155,9 +155,10 @@ realW fixed_polished(const realW *a, realW x)
 realW first_root(const realW *a, real tol)
 {
     /* Per lane: q on the interval [pos, pos + 1] * 2^-level, and the right halves still to search. */
-    longW q[DEG + 1], stack[MAXDEPTH][DEG + 1];
-    ulongW stack_pos[MAXDEPTH], pos = 0;
-    intW stack_level[MAXDEPTH], top = 0, level = 0;
+    longW q[DEG + 1];
+    ulongW pos = 0;
+    LongStack stack;
+    intW top = 0, level = 0;
     const int max_level = bisection_levels(tol);
 
     const maskW quantised = quantise_fixed(a, q);
@@ -177,13 +178,9 @@ realW first_root(const realW *a, real tol)
         }
         const intW v = fixed_variations(q);
         /* A half of an interval that held roots: was one hidden? */
-        const maskW empty_half = active && v == 0 && level > 0;
-        if (ANY(empty_half)) {
-            const realW s = hidden_double_root_lanes(a, DEG, lo, hi, tol, empty_half);
-            const maskW hidden = empty_half && s != NO_ROOT;
-            result = SELECT(result, s, hidden);
-            active = active && !hidden;
-        }
+        const realW hidden = hidden_double_root_lanes(a, DEG, lo, hi, tol, active && v == 0 && level > 0);
+        result = SELECT(result, hidden, hidden != NO_ROOT);
+        active = active && hidden == NO_ROOT;
         maskW split = active && v > 1;
         const maskW one = active && v == 1;
         if (ANY(one)) {
@@ -220,15 +217,8 @@ realW first_root(const realW *a, real tol)
             UNROLL for (int k = 0; k <= DEG; ++k) right[k] = left[k];
             taylor_shift1_fixed(right);
             normalise_fixed(right);
-            UNROLL for (int i = 0; i < LANES; ++i) {
-                if (!LANE_INT(split, i)) continue;
-                const int t = LANE_INT(top, i);
-                UNROLL for (int k = 0; k <= DEG; ++k) LANE_LONG(stack[t][k], i) = LANE_LONG(right[k], i);
-                LANE_ULONG(stack_pos[t], i) = 2 * LANE_ULONG(pos, i) + 1;
-                LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
-            }
+            push_LongStack(&stack, split, &top, right, DEG, 2 * pos + 1, level + 1);
             UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], LONG_MASK(split));
-            top = SELECT(top, top + 1, split);
             pos = SELECT(pos, 2 * pos, LONG_MASK(split));
             level = SELECT(level, level + 1, split);
             /* [0, 2^-level]: quantise p(2^-level x) afresh (see the top of the file). */
@@ -242,19 +232,7 @@ realW first_root(const realW *a, real tol)
             }
         }
         /* No root here: the next right half, or none left. */
-        const maskW next = active && !split;
-        active = active && !(next && top == 0);
-        const maskW pop = next && top > 0;
-        if (ANY(pop)) {
-            top = SELECT(top, top - 1, pop);
-            UNROLL for (int i = 0; i < LANES; ++i) {
-                if (!LANE_INT(pop, i)) continue;
-                const int t = LANE_INT(top, i);
-                UNROLL for (int k = 0; k <= DEG; ++k) LANE_LONG(q[k], i) = LANE_LONG(stack[t][k], i);
-                LANE_ULONG(pos, i) = LANE_ULONG(stack_pos[t], i);
-                LANE_INT(level, i) = LANE_INT(stack_level[t], i);
-            }
-        }
+        active = next_from_LongStack(&stack, active, !split, &top, q, DEG, &pos, &level);
     }
     return result;
 }

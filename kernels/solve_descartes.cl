@@ -51,8 +51,9 @@ realW first_root(const realW *a, real tol)
 {
     /* Per lane: q on the interval [pos, pos + 1] * width, width = 2^-level, and the right halves
      * still to search. */
-    realW q[DEG + 1], stack[MAXDEPTH][DEG + 1], stack_pos[MAXDEPTH];
-    intW stack_level[MAXDEPTH], top = 0, level = 0;
+    realW q[DEG + 1];
+    RealStack stack;
+    intW top = 0, level = 0;
     realW pos = 0;
     const int max_level = bisection_levels(tol);
 
@@ -69,13 +70,10 @@ realW first_root(const realW *a, real tol)
         active = active && !at_start;
         const intW v = descartes_variations(q);
         /* A half of an interval that held roots: was one hidden? */
-        const maskW empty_half = active && v == 0 && level > 0;
-        if (ANY(empty_half)) {
-            const realW s = hidden_double_root_lanes(a, DEG, pos * width, (pos + 1) * width, tol, empty_half);
-            const maskW hidden = empty_half && s != NO_ROOT;
-            result = SELECT(result, s, hidden);
-            active = active && !hidden;
-        }
+        const realW hidden = hidden_double_root_lanes(a, DEG, pos * width, (pos + 1) * width, tol,
+                                                      active && v == 0 && level > 0);
+        result = SELECT(result, hidden, hidden != NO_ROOT);
+        active = active && hidden == NO_ROOT;
         const maskW isolated = active && v == 1;
         if (ANY(isolated)) {
             const realW s = illinois_root_lanes(q, DEG, (realW)0, (realW)1, q[0], horner_lanes(q, DEG, 1),
@@ -94,32 +92,13 @@ realW first_root(const realW *a, real tol)
             normalize_by_power_of_two(left);
             UNROLL for (int k = 0; k <= DEG; ++k) right[k] = left[k];
             taylor_shift1(right);
-            UNROLL for (int i = 0; i < LANES; ++i) {
-                if (!LANE_INT(bisect, i)) continue;
-                const int t = LANE_INT(top, i);
-                UNROLL for (int k = 0; k <= DEG; ++k) LANE(stack[t][k], i) = LANE(right[k], i);
-                LANE(stack_pos[t], i) = 2 * LANE(pos, i) + 1;
-                LANE_INT(stack_level[t], i) = LANE_INT(level, i) + 1;
-            }
+            push_RealStack(&stack, bisect, &top, right, DEG, 2 * pos + 1, level + 1);
             UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], bisect);
-            top = SELECT(top, top + 1, bisect);
             pos = SELECT(pos, 2 * pos, bisect);
             level = SELECT(level, level + 1, bisect);
         }
         /* No root here: the next right half, or none left. */
-        const maskW next = active && !bisect;
-        active = active && !(next && top == 0);
-        const maskW pop = next && top > 0;
-        if (ANY(pop)) {
-            top = SELECT(top, top - 1, pop);
-            UNROLL for (int i = 0; i < LANES; ++i) {
-                if (!LANE_INT(pop, i)) continue;
-                const int t = LANE_INT(top, i);
-                UNROLL for (int k = 0; k <= DEG; ++k) LANE(q[k], i) = LANE(stack[t][k], i);
-                LANE(pos, i) = LANE(stack_pos[t], i);
-                LANE_INT(level, i) = LANE_INT(stack_level[t], i);
-            }
-        }
+        active = next_from_RealStack(&stack, active, !bisect, &top, q, DEG, &pos, &level);
     }
     return result;
 }
