@@ -19,10 +19,11 @@ import numpy as np
 from .camera import Camera
 from .errors import AlgclError
 
-# A band a launch: big enough that launching costs little (16 bands of 64 Ki pixels took 10 ms more
-# than one band of a 1024x1024 frame), small enough that progress shows on big frames (a band of a
-# plain frame takes 0.05-0.3 s here; antialiasing and effects multiply that).
-PIXELS_PER_LAUNCH = 1 << 20
+# A band a launch, counted in primary rays (pixels x samples): big enough that launching costs little
+# (16 bands of 64 Ki pixels took 10 ms more than one band of a 1024x1024 frame), small enough that
+# progress shows and Ctrl-C is seen between bands (a band takes 0.05-0.3 s here without effects;
+# shadows and reflections multiply that by up to the rays they add).
+RAYS_PER_LAUNCH = 1 << 20
 MODES = ("shaded", "depth", "normals", "mask")
 CLIP_SHAPES = ("sphere", "box", "none")
 # The render pieces (kernels/*.cl), in program order; which of them a program holds: Effects.pieces.
@@ -154,9 +155,10 @@ def _buffer(context, array: np.ndarray):
 
 def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_radius: float,
                   shading: Shading, params: np.ndarray, width: int, height: int, tolerance: float,
-                  progress: bool = False, lanes: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  progress: bool = False, lanes: int = 1,
+                  samples: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """RGBA (H, W, 4), depth (H, W) and normals (H, W, 3), all float32; the *program* traces
-    *lanes* rays per work-item, a tile of `TILES` [lanes] pixels."""
+    *lanes* rays per work-item, a tile of `TILES` [lanes] pixels, and *samples* rays per pixel."""
     import pyopencl as cl
 
     queue = cl.CommandQueue(context)
@@ -180,7 +182,7 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     # The device holds one band of rows at a time, so image size is bounded by host memory only.
     # Bands are whole rows of tiles: only the image's edges cut a tile.
     tile_x, tile_y = TILES[lanes]
-    rows = max(1, PIXELS_PER_LAUNCH // width // tile_y) * tile_y
+    rows = band_rows(width, tile_y, samples)
     knl = kernel(program, "render")
     # Keep the input buffers referenced until the kernel is done: set_args does not.
     # (OpenCL has no empty buffers: a scene without lights or planes passes one unused value.)
@@ -215,6 +217,15 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     finally:
         queue.finish()  # a Ctrl-C between bands leaves no kernel running
     return rgba, depth, normal
+
+
+def band_rows(width: int, tile_y: int, samples: int = 1) -> int:
+    """Rows of pixels a launch renders: whole rows of tiles, about `RAYS_PER_LAUNCH` primary rays.
+
+    >>> band_rows(1024, 2), band_rows(1024, 2, samples=16), band_rows(10 ** 7, 2)
+    (1024, 64, 2)
+    """
+    return max(1, RAYS_PER_LAUNCH // (width * samples) // tile_y) * tile_y
 
 
 def _check_memory(width: int, height: int) -> None:

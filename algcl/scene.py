@@ -352,7 +352,7 @@ class Scene:
         start = time.perf_counter()
         rgba, depth, normal = render_pixels(context, program, dtype, camera, centre, radius, shading,
                                             params, width, height, tolerance,
-                                            bool(overrides.get("progress")), lanes)
+                                            bool(overrides.get("progress")), lanes, effects.aa ** 2)
         elapsed = time.perf_counter() - start
         metadata = {
             "equation": self.source.text, "file": self.source.filename,

@@ -230,6 +230,26 @@ def test_antialiased_edges_have_the_coverage_of_the_disc(sphere):
     assert (np.abs(img.rgba[half][:, :3] - BACKGROUND).max(axis=1) > 1e-3).all()
 
 
+def test_bands_count_samples_and_join_into_the_whole_frame(sphere, monkeypatch):
+    """A launch holds about RAYS_PER_LAUNCH primary rays, samples counted (so Ctrl-C and progress
+    are seen between the bands of an antialiased frame too); the bands, each a launch from its own
+    first row, make the frame that one launch makes."""
+    import pyopencl as cl
+
+    from algcl import render
+
+    whole = sphere.render(48, 48, aa=4, **SIDE)
+    assert render.band_rows(48, 2, samples=16) >= 48  # 36 864 rays: one band
+    monkeypatch.setattr(render, "RAYS_PER_LAUNCH", 48 * 16 * 3)  # three rows of 4 x 4 samples
+    assert render.band_rows(48, 1, samples=16) == 3 and render.band_rows(48, 2, samples=16) == 2
+    launches, enqueue = [], cl.enqueue_nd_range_kernel
+    monkeypatch.setattr(cl, "enqueue_nd_range_kernel", lambda *a, **k: launches.append(a) or enqueue(*a, **k))
+    banded = sphere.render(48, 48, aa=4, **SIDE)
+    assert len(launches) >= 16
+    for field in ("rgba", "depth", "normal"):
+        np.testing.assert_array_equal(getattr(banded, field), getattr(whole, field))
+
+
 def test_intersection_curves_are_bands_of_constant_screen_width(sphere):
     """Curves with z = 0 and with y = -1/2, 2 pixels wide. Seen from the side z = 0 is a straight
     band of two pixel rows; y = -1/2 is the circle of radius sqrt(3)/2 on screen, where the sphere
