@@ -167,7 +167,8 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     cam = np.concatenate([camera.R, camera.U, camera.V, camera.E, camera.D, clip_centre,
                           [clip_radius, 1.0 if camera.perspective else 0.0],
                           np.ravel(camera.basis), box]).astype(dtype)
-    lights = [[*v, *c] for v, c in shading.dir_lights + shading.point_lights]
+    lights = [[*_towards_in_flat(camera.basis, v), *c] for v, c in shading.dir_lights] + [
+        [*v, *c] for v, c in shading.point_lights]
     planes = [list(p) for p in shading.cut_planes + shading.curves]
     # Depth mode maps the clip region's near and far side, seen from the camera, to white and black.
     eye = np.asarray(camera.E if camera.perspective else camera.R)
@@ -217,6 +218,17 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     finally:
         queue.finish()  # a Ctrl-C between bands leaves no kernel running
     return rgba, depth, normal
+
+
+def _towards_in_flat(basis, towards) -> list[float]:
+    """A directional light as the kernel takes it: the unit direction towards it seen within the
+    flat of the image (an n-dimensional light at full strength; none where it is perpendicular to
+    the flat), padded to n values. The same at every pixel, so found here once (per pixel it was 5%
+    of Kummer's render)."""
+    flat = np.asarray(basis) @ np.asarray(towards, float)
+    length = float(np.linalg.norm(flat))
+    unit = flat / length if length > 0 else np.zeros(3)
+    return [*unit, *[0.0] * (len(towards) - 3)]
 
 
 def band_rows(width: int, tile_y: int, samples: int = 1) -> int:

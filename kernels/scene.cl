@@ -37,8 +37,9 @@
 #define M_PIXEL 24        /* 2 / width, 2 / height: one pixel's step in u and v */
 #define M_DEPTH_RANGE 26  /* near, far: the distances the depth mode maps to white and black */
 
-/* lights: DIR_LIGHTS directional lights (the direction towards the light), then POINT_LIGHTS point
- * lights (the position), N values each, followed by the light's rgb. */
+/* lights: DIR_LIGHTS directional lights (the unit direction towards the light within the flat, 3 of
+ * the N values: algcl/render.py), then POINT_LIGHTS point lights (the position), N values each,
+ * followed by the light's rgb. */
 #define LIGHT_SIZE (N + 3)
 
 /* planes: CUT_PLANES cut planes, then CURVES curve planes; each n (N values) and c: n.x = c. */

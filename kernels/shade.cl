@@ -93,7 +93,6 @@ maskW on_curve(const Scene *s, const realW *x, const realW *nrm, const realW *vi
 void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, realW path, maskW hit,
                     realW *rgb, realW *nrm, maskW *front)
 {
-    __global const real *B = s->camera + CAM_BASIS;
     realW view[3];
     *front = facing_normal(s, x, d, part, nrm, view);
     const int shininess = (int)s->material[M_SHININESS];
@@ -105,12 +104,8 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
 #if DIR_LIGHTS
     for (int l = 0; l < DIR_LIGHTS; ++l) { /* not unrolled: with shadows each holds a solve */
         __global const real *light = s->lights + l * LIGHT_SIZE;
-        realW L_n[N], L[3];
-        UNROLL for (int i = 0; i < N; ++i) L_n[i] = light[i];
-        to_flat(B, L_n, L);
-        /* An n-dimensional light seen from within the flat: its direction there, full strength. */
-        const realW Llen = sqrt(dot3(L, L));
-        UNROLL for (int k = 0; k < 3; ++k) L[k] = SELECT((realW)0, L[k] / Llen, Llen > 0);
+        realW L[3];
+        UNROLL for (int k = 0; k < 3; ++k) L[k] = light[k];
         maskW lit = hit;
 #if SHADOWS
         lit = lit && !in_shadow(s, x, part, nrm, L, (realW)INFINITY, lit);
@@ -124,7 +119,7 @@ void surface_colour(const Scene *s, const realW *x, const realW *d, intW part, r
         realW L_n[N], L[3];
         UNROLL for (int i = 0; i < N; ++i) L_n[i] = light[i] - x[i];
         /* Towards the light's place seen in the flat; no fall-off with distance. */
-        to_flat(B, L_n, L);
+        to_flat(s->camera + CAM_BASIS, L_n, L);
         const realW Llen = sqrt(dot3(L, L));
         maskW lit = hit;
 #if SHADOWS
