@@ -39,30 +39,26 @@ def kernel_text(name: str) -> str:
     return resources.files("algcl.kernels").joinpath(f"{name}.cl").read_text()
 
 
-def _solvers() -> tuple[dict[str, int], frozenset[str]]:
+def _solvers() -> dict[str, int]:
     """Each solver is one file ``kernels/solve_<name>.cl`` defining
-    ``realW first_root(const realW *a, real tol)`` on the lane types of kernels/lanes.cl: the
-    smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT, per lane. Its first line says the highest
-    degree it handles and that it is lane-generic, ``// algcl solver: max degree 24; lanes`` (every
-    solver is: packet programs refuse one that is not), and ends in ``; falls back on NAME`` if it
-    calls another solver's ``first_root`` as ``fallback_first_root`` (`solver_at_degree` pastes that
-    one in)."""
-    found, lane_generic = {}, set()
+    ``realW first_root(const realW *a, real tol)`` on the lane types of kernels/lanes.cl (so that
+    one text serves scalar and packet programs): the smallest root in (0, 1] of sum a[k] s^k, or
+    NO_ROOT, per lane, every lane stepping at once. Its first line says the highest degree it
+    handles, ``// algcl solver: max degree 24``, and ends in ``; falls back on NAME`` if it calls
+    another solver's ``first_root`` as ``fallback_first_root`` (`solver_at_degree` pastes that one
+    in)."""
+    found = {}
     for f in resources.files("algcl.kernels").iterdir():
         if f.name.startswith("solve_") and f.name.endswith(".cl"):
             first = f.read_text().split("\n", 1)[0]
-            m = re.fullmatch(r"// algcl solver: max degree (\d+)(; lanes)?(?:; falls back on [\w-]+)?\s*",
-                             first)
+            m = re.fullmatch(r"// algcl solver: max degree (\d+)(?:; falls back on [\w-]+)?\s*", first)
             if m is None:
                 raise AssertionError(f"{f.name} does not start with '// algcl solver: max degree N'")
-            name = f.name[len("solve_"):-len(".cl")]
-            found[name] = min(int(m.group(1)), MAX_DEGREE)
-            if m.group(2):
-                lane_generic.add(name)
-    return dict(sorted(found.items())), frozenset(lane_generic)
+            found[f.name[len("solve_"):-len(".cl")]] = min(int(m.group(1)), MAX_DEGREE)
+    return dict(sorted(found.items()))
 
 
-SOLVERS, LANE_SOLVERS = _solvers()  # name -> the highest degree it handles; the lane-generic ones
+SOLVERS = _solvers()  # name -> the highest degree it handles
 
 
 def lanes_for(context, precision: str) -> int:
@@ -115,9 +111,9 @@ def solver_at_degree(solver: str, degree: int) -> str:
         text = other + "\n" + text
     for name in sorted(set(_DEFINITION.findall(text)), key=len, reverse=True):
         text = re.sub(rf"\b{name}\b", f"{name}_d{degree}", text)
-    # A lane-generic solver brings its macro and maths layers, so that common.cl and the solver
-    # build alone; their include guards keep one copy in a program.
-    lanes = kernel_text("maths") + "\n" + kernel_text("lanes") + "\n" if solver in LANE_SOLVERS else ""
+    # The solver brings its lane and maths layers, so that common.cl and the solver build alone;
+    # their include guards keep one copy in a program.
+    lanes = kernel_text("maths") + "\n" + kernel_text("lanes") + "\n"
     return f"{lanes}#define DEG {degree}\n{text}\n#undef DEG\n"
 
 
@@ -246,8 +242,6 @@ def program_source(surface: CompiledSurface, solver: str, precision: str,
     if lanes not in TILES:
         raise AlgclError(f"cannot trace {lanes} rays per work-item (known: {', '.join(map(str, TILES))})")
     solver = solver_for(solver, surface.max_part_degree, precision)
-    if lanes > 1 and solver not in LANE_SOLVERS:
-        raise AssertionError(f"solve_{solver}.cl is not lane-generic (its first line lacks '; lanes')")
     packets = f"; {lanes} rays per work-item" if lanes > 1 else ""
     header = f"/* algcl: {solver} solver, {precision} precision{packets}; effects: {effects.describe()} */\n"
     if precision == "double":

@@ -3,13 +3,12 @@
     python benchmarks/packets.py                          # 1024x1024, kummer and barth-sextic, 3 runs
     python benchmarks/packets.py --size 512 --runs 5 --surfaces kummer --solvers yuksel closed
 
-"scalar" is one ray per work-item (lanes = 1, the program of every render before packets, and of
-every render with effects that do not run in packets); "packet" is the device's lane count for the
-precision (`algcl.kernel.lanes_for`: 4 doubles or 8 floats on AVX2). Each (surface, solver,
-precision, lanes) is built and rendered once to warm up; then, --runs times, a scalar frame and a
-packet frame right after each other, so the ratio (the median of the per-round ratios) is measured
-side by side on this shared, noisy machine. Every solver is lane-synchronous in packets
-(`algcl.kernel.LANE_SOLVERS`).
+"scalar" is one ray per work-item (lanes = 1, the program of every render before packets, and what a
+GPU gets); "packet" is the device's lane count for the precision (`algcl.kernel.lanes_for`: 4
+doubles or 8 floats on AVX2). Each (surface, solver, precision, lanes) is built and rendered once to
+warm up; then, --runs times, a scalar frame and a packet frame right after each other, so the ratio
+(the median of the per-round ratios) is measured side by side on this shared, noisy machine. Every
+solver is lane-synchronous in packets.
 """
 
 from __future__ import annotations

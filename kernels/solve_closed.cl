@@ -1,4 +1,4 @@
-// algcl solver: max degree 4; lanes; falls back on bernstein
+// algcl solver: max degree 4; falls back on bernstein
 /* Closed-form roots for degree <= 4, made robust, and checked.
  *
  * Cubic: Cardano with the trigonometric form for three real roots, the one-real-root case taken

@@ -1,4 +1,4 @@
-// algcl solver: max degree 24; lanes
+// algcl solver: max degree 24
 /* The paper's isolator on integers of fixed size, its open wish (Hanrahan 1983, sec. 5: "a
  * systematic method of performing the computations with integers of fixed size would be very
  * desirable"): the Collins-Uspensky isolation of solve_descartes.cl (Descartes' rule of signs on

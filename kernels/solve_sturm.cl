@@ -1,4 +1,4 @@
-// algcl solver: max degree 24; lanes; falls back on bernstein
+// algcl solver: max degree 24; falls back on bernstein
 /* Sturm sequences with bisection, then regula falsi: the method of POV-Ray's `sturm` option.
  *
  * p0 = p, p1 = p', p(k+1) = -rem(p(k-1), p(k)). The number of sign changes V(x) of the sequence at x

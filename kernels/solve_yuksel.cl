@@ -1,4 +1,4 @@
-// algcl solver: max degree 24; lanes
+// algcl solver: max degree 24
 /* Roots by the derivative chain: Cem Yuksel, "High-Performance Polynomial Root Finding for Graphics",
  * Proc. ACM Comput. Graph. Interact. Tech. 5(3), article 7 (HPG 2022).
  *

@@ -18,7 +18,7 @@ from _pytest.mark.structures import ParameterSet
 
 import algcl
 from algcl.errors import AlgclError
-from algcl.kernel import LANE_SOLVERS, SOLVERS, kernel_text
+from algcl.kernel import SOLVERS, kernel_text
 from algcl.scene import Scene
 
 PACKET = {"double": 4, "float": 8}
@@ -54,9 +54,9 @@ def _scalar_marks(test, args: tuple) -> list:
 
 
 def _cases():
-    """(test function of the scalar suite, its arguments) for each lane-generic solver."""
+    """(test function of the scalar suite, its arguments) for each solver."""
     out = []
-    for solver in sorted(LANE_SOLVERS):
+    for solver in SOLVERS:
         calls = [(certified.test_sphere_exactly_known_roots, (solver,))]
         for name in certified.SURFACES:
             calls += [(certified.test_random_rays_through_the_surface, (name, solver)),
@@ -81,10 +81,6 @@ def _cases():
 def test_certified_case_in_packets(packets, test, args):
     test(*args)
     assert packets and all(lanes > 1 for lanes in packets)
-
-
-def test_every_solver_is_lane_generic():
-    assert LANE_SOLVERS == set(SOLVERS)
 
 
 def test_a_product_of_two_spheres_in_packets(packets):
