@@ -229,6 +229,12 @@ def _check_memory(width: int, height: int) -> None:
                          f"{free / 2**30:.1f} GiB of memory is free: render a smaller size")
 
 
+def whole_packets(rows: np.ndarray, lanes: int) -> np.ndarray:
+    """*rows* padded to a whole number of packets of *lanes* rows: the lanes past the last row
+    repeat it, real rays, so that no lane meets NaNs or loops long."""
+    return np.concatenate([rows, np.repeat(rows[-1:], -len(rows) % lanes, axis=0)])
+
+
 def run_per_item(context, program, name: str, dtype, inputs: list, scalars: list, out_shape,
                  lanes: int = 1, rows: int = 0) -> np.ndarray:
     """Run a kernel over rows of data, *lanes* rows per work-item: its arguments are the *inputs*
@@ -239,10 +245,8 @@ def run_per_item(context, program, name: str, dtype, inputs: list, scalars: list
     count = out_shape[0]
     if count == 0 or np.prod(out_shape) == 0:
         return np.empty(out_shape, np.float64)
-    # A packet's lanes past the last row repeat it: real rays, so no lane meets NaNs or loops long.
     padded = -(-count // lanes) * lanes
-    inputs = [np.concatenate([a, np.repeat(a[-1:], padded - count, axis=0)]) if i < rows else a
-              for i, a in enumerate(np.asarray(a) for a in inputs)]
+    inputs = [whole_packets(a, lanes) if i < rows else a for i, a in enumerate(np.asarray(a) for a in inputs)]
     out = np.empty((padded, *out_shape[1:]), dtype)
     queue = cl.CommandQueue(context)
     buffers = [_buffer(context, np.ascontiguousarray(a, dtype)) for a in inputs]
