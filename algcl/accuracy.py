@@ -107,7 +107,7 @@ def _normals(programs, points: np.ndarray, parts: np.ndarray, params) -> np.ndar
     for k in np.unique(parts):
         rows = parts == k
         out[rows] = run_per_item(programs.context, program, "gradient", np.float64, [points[rows], prm],
-                                 [np.int32(k)], points[rows].shape)
+                                 [np.int32(k)], points[rows].shape, programs.lanes["double"], rows=1)
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 

@@ -7,8 +7,10 @@ rounding noise over |P'| plus the last Newton step, is large: near-multiple root
 tolerance not reached), and any factor that may have a root before the one found (Bernstein
 exclusion, also over the whole interval for a miss). The flagged rays are redone in double
 (``first_hits``); the hits it kept get Newton steps in double about the hit point
-(``polish``), so they end with double's accuracy. Timed by OpenCL events: kernel time only, the host
-gathering the flagged rays not counted.
+(``polish``), so they end with double's accuracy. The kernels trace packets, the device's LANES rays
+a work-item per precision as a render does (`algcl.kernel.lanes_for`), so their times are what a
+user's renders get. Timed by OpenCL events: kernel time only, the host gathering the flagged rays
+not counted.
 
 >>> import algcl
 >>> algcl.load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]], precision="mixed").tolist()
@@ -29,10 +31,11 @@ from .kernel import (
     build_program,
     device_has_double,
     kernel_text,
+    lanes_for,
     program_source,
     solver_for,
 )
-from .render import _buffer, kernel
+from .render import _buffer, kernel, whole_packets
 
 PRECISIONS = ("float", "double", "mixed")
 
@@ -49,10 +52,13 @@ class Hits:
 
 class Programs:
     """One scene's float and double programs for one solver, each with ``kernels/mixed.cl``
-    appended (so one pair of builds serves all three precisions), and a profiling queue. An
-    unbounded interval is narrowed by a root bound (mixed.cl's, not `Scene.intersect`'s)."""
+    appended (so one pair of builds serves all three precisions) and tracing *lanes* rays a
+    work-item (None: the device's packets for each precision; ``self.lanes``), and a profiling
+    queue. An unbounded interval is narrowed by a root bound (mixed.cl's, not
+    `Scene.intersect`'s)."""
 
-    def __init__(self, scene, solver: str | None = "auto", device: str | None = None):
+    def __init__(self, scene, solver: str | None = "auto", device: str | None = None,
+                 lanes: int | None = None):
         import pyopencl as cl
 
         self.scene = scene
@@ -62,26 +68,34 @@ class Programs:
                              "which double and mixed precision need")
         self.solver = solver_for(solver, scene.surface.max_part_degree)
         extra = "\n\n" + kernel_text("mixed")
-        self.programs = {p: build_program(self.context, program_source(scene.surface, self.solver, p) + extra)
+        self.lanes = {p: lanes or lanes_for(self.context, p) for p in ("float", "double")}
+        self.programs = {p: build_program(self.context, program_source(scene.surface, self.solver, p,
+                                                                       lanes=self.lanes[p]) + extra)
                          for p in ("float", "double")}
         self.queue = cl.CommandQueue(self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
 
-    def _launch(self, precision: str, name: str, arrays: list, scalars: list, outputs: list) -> float:
-        """Run kernel *name* over the rows of *outputs* (host arrays, filled in place); its seconds."""
+    def _launch(self, precision: str, name: str, rays: list, prm: np.ndarray, scalars: list,
+                outputs: list) -> float:
+        """Run kernel *name* on its per-ray *rays* arrays, *prm* and *scalars* over the rows of
+        *outputs* (host arrays, filled in place), in whole packets; its seconds."""
         import pyopencl as cl
 
         rows = len(outputs[0])
         if rows == 0:
             return 0.0
+        lanes = self.lanes[precision]
         flags = cl.mem_flags
-        inputs = [_buffer(self.context, np.ascontiguousarray(a)) for a in arrays]
-        buffers = [cl.Buffer(self.context, flags.READ_WRITE | flags.COPY_HOST_PTR, hostbuf=out)
-                   for out in outputs]
-        event = kernel(self.programs[precision], name)(self.queue, (rows,), None, *inputs, *scalars, *buffers)
+        inputs = [_buffer(self.context, np.ascontiguousarray(whole_packets(a, lanes))) for a in rays]
+        held = [whole_packets(out, lanes) for out in outputs]
+        buffers = [cl.Buffer(self.context, flags.READ_WRITE | flags.COPY_HOST_PTR, hostbuf=h) for h in held]
+        event = kernel(self.programs[precision], name)(self.queue, (len(held[0]) // lanes,), None, *inputs,
+                                                       _buffer(self.context, prm), *scalars, *buffers)
         event.wait()
-        for out, buf in zip(outputs, buffers):
-            cl.enqueue_copy(self.queue, out, buf)
+        for h, buf in zip(held, buffers):
+            cl.enqueue_copy(self.queue, h, buf)
         self.queue.finish()
+        for out, h in zip(outputs, held):
+            out[:] = h[:rows]
         return (event.profile.end - event.profile.start) * 1e-9
 
     def intersect(self, origins: np.ndarray, directions: np.ndarray, precision: str, tmin: float = 0.0,
@@ -97,8 +111,8 @@ class Programs:
             return self._plain(origins, directions, precision, prm, tmin, tmax, tol)
         f32, n = np.float32, len(origins)
         t, part, trust = np.zeros(n, f32), np.zeros(n, np.int32), np.zeros(n, np.int32)
-        seconds = self._launch("float", "intersect_trust", [origins.astype(f32), directions.astype(f32),
-                                                             prm.astype(f32)],
+        seconds = self._launch("float", "intersect_trust", [origins.astype(f32), directions.astype(f32)],
+                               prm.astype(f32),
                                [f32(tmin), f32(tmax), f32(max(tol, DEFAULT_TOLERANCE["float"]))],
                                [t, part, trust])
         t = t.astype(np.float64)
@@ -106,8 +120,9 @@ class Programs:
         again = self._plain(origins[redo], directions[redo], "double", prm, tmin, tmax, tol)
         keep = ~redo & (part >= 0)
         polished = t[keep]
-        seconds += again.seconds + self._launch("double", "polish", [origins[keep], directions[keep], prm,
-                                                                     part[keep]], [], [polished])
+        seconds += again.seconds + self._launch("double", "polish",
+                                                [origins[keep], directions[keep], part[keep]], prm, [],
+                                                [polished])
         t[keep] = polished
         t[redo] = again.t
         return Hits(t, seconds, redo)
@@ -115,9 +130,8 @@ class Programs:
     def _plain(self, origins, directions, precision, prm, tmin, tmax, tol) -> Hits:
         dtype = np.float64 if precision == "double" else np.float32
         t = np.zeros(len(origins), dtype)
-        seconds = self._launch(precision, "first_hits", [origins.astype(dtype), directions.astype(dtype),
-                                                        prm.astype(dtype)],
-                               [dtype(tmin), dtype(tmax), dtype(tol)], [t])
+        seconds = self._launch(precision, "first_hits", [origins.astype(dtype), directions.astype(dtype)],
+                               prm.astype(dtype), [dtype(tmin), dtype(tmax), dtype(tol)], [t])
         return Hits(t.astype(np.float64), seconds)
 
 

@@ -390,8 +390,8 @@ class Scene:
         *origins* and *directions* have shape (N, n); directions are not normalised and no clip
         is applied. This runs the kernels' own first-hit code, *lanes* rays per work-item as a
         render's packets do (1, 2, 4, 8 or 16; None: the device's choice). *precision* "mixed"
-        is float with the rays it cannot vouch for redone in double (`algcl.mixed`; one ray per
-        work-item, *lanes* ignored).
+        is float with the rays it cannot vouch for redone in double (`algcl.mixed`; in the
+        device's packets, *lanes* ignored).
 
         >>> load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]]).round(12).tolist()
         [4.0]

@@ -338,7 +338,8 @@ int bisection_levels(real tol)
 /* The isolators' stacks of right halves still to search, one stack per lane: an interval's
  * coefficients, its position and its level. A lane indexes its stack by its own count, so a push
  * or a pop copies lane by lane. Written once for the coefficient and position types, as HORNER is:
- * RealStack (descartes, bernstein) and LongStack (descartes-fixed's 64-bit integers). */
+ * RealStack (descartes, bernstein; mixed.cl, its position unused) and LongStack (descartes-fixed's
+ * 64-bit integers). */
 #define LANE_STACK(Stack, C, P, LANE_C, LANE_P)                                                    \
 typedef struct {                                                                                    \
     C c[MAXDEPTH][MAXDEG + 1];                                                                      \

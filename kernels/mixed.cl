@@ -3,17 +3,24 @@
  * takes the hits it vouched for to double accuracy with Newton steps, and `first_hits` redoes the
  * rays it could not vouch for. `first_hits` is also the plain float and double pass that
  * `algcl accuracy` times: first_hit on (tmin, tmax], as a render calls it on its clipped rays.
- * Uses only first_hit, surface_coefficients and the helpers of common.cl. */
+ * Uses only first_hit, surface_coefficients and the helpers of lanes.cl.
+ *
+ * Lane-generic (kernels/lanes.cl), LANES rays a work-item as a render's packets: each lane does the
+ * operations the one-ray kernels did on its ray, so its t, factor and verdict are theirs bit for bit;
+ * a lane whose verdict is settled is masked off, and work no lane needs is skipped. */
 
 #define MIXED_DEPTH 12       /* exclusion: pieces down to 2^-12 of the interval, near a root only */
 #define MIXED_MAX_ERROR 1e-3 /* a float root estimated worse than this (of the interval) is redone */
 #define MIXED_MAX_LOSS 1e-3  /* coefficients with less than ~10 good bits left are redone */
 #define MIXED_NOISE 2        /* coefficient rounding, in REAL_EPS of their size (1, 2 and 8 measured alike) */
+#if MIXED_DEPTH > MAXDEPTH
+#error "mixed_root_free's pieces wait on a RealStack, MAXDEPTH deep"
+#endif
 
 /* Whether every Bernstein coefficient is beyond the noise, all of one sign. */
-bool mixed_one_sign(const real *b, int n, real noise)
+maskW mixed_one_sign(const realW *b, int n, realW noise)
 {
-    bool above = true, below = true;
+    maskW above = MASK_TRUE, below = MASK_TRUE;
     for (int i = 0; i <= n; ++i) {
         above = above && b[i] > noise;
         below = below && b[i] < -noise;
@@ -21,94 +28,107 @@ bool mixed_one_sign(const real *b, int n, real noise)
     return above || below;
 }
 
-/* Whether p (a[0..n] in s) certainly has no root in [0, h], its coefficients being uncertain by
- * `noise` in all (a bound on the noise polynomial's Bernstein coefficients on any part of [0, 1]):
- * Bernstein coefficients of one sign on [0, h], or on each of up to 2^MIXED_DEPTH pieces. */
-bool mixed_root_free(const real *a, int n, real h, real noise)
+/* In the lanes of `todo`, whether p (a[0..n] in s) certainly has no root in [0, h], its
+ * coefficients being uncertain by `noise` in all (a bound on the noise polynomial's Bernstein
+ * coefficients on any part of [0, 1]): Bernstein coefficients of one sign on [0, h], or on each of
+ * up to 2^MIXED_DEPTH pieces; true in the other lanes. Each lane searches its own pieces (the one in
+ * b, the others on its stack: one a level, at most MIXED_DEPTH) until the packet's last lane is done;
+ * the order of a lane's pieces does not change its answer. */
+maskW mixed_root_free(const realW *a, int n, realW h, realW noise, maskW todo)
 {
-    real stack[MIXED_DEPTH + 1][MAXDEG + 1], w[MAXDEG + 1];
-    int level[MIXED_DEPTH + 1];
+    if (!ANY(todo)) return MASK_TRUE;
     /* Bernstein coefficients on [0, h]: b_i = sum_k C(i, k) q_k with q_k = a_k h^k / C(n, k). */
-    real power = 1, choose = 1;
+    realW b[MAXDEG + 1], power = 1;
+    real choose = 1;
     for (int k = 0; k <= n; ++k) {
-        stack[0][k] = a[k] * power / choose;
+        b[k] = a[k] * power / choose;
         power *= h;
         choose = choose * (n - k) / (k + 1);
     }
     for (int i = 1; i <= n; ++i)
-        for (int k = n; k >= i; --k) stack[0][k] += stack[0][k - 1];
-    level[0] = 0;
-    int top = 1;
-    while (top > 0) {
-        --top;
-        if (mixed_one_sign(stack[top], n, noise)) continue;
-        if (level[top] == MIXED_DEPTH) return false;
-        /* de Casteljau at the middle: the left half replaces this piece, the right goes above. */
-        real *left = stack[top], *right = stack[top + 1];
-        for (int i = 0; i <= n; ++i) w[i] = left[i];
-        right[n] = w[n];
-        for (int r = 1; r <= n; ++r) {
-            for (int i = 0; i <= n - r; ++i) w[i] = (real)0.5 * (w[i] + w[i + 1]);
-            left[r] = w[0];
-            right[n - r] = w[n - r];
+        for (int k = n; k >= i; --k) b[k] += b[k - 1];
+    RealStack stack; /* position: unused */
+    intW top = 0, level = 0;
+    realW unused = 0;
+    maskW excluded = MASK_TRUE, searching = todo;
+    while (ANY(searching)) {
+        const maskW clear = searching && mixed_one_sign(b, n, noise);
+        const maskW deepest = searching && !clear && level == MIXED_DEPTH;
+        excluded = excluded && !deepest;
+        searching = searching && !deepest;
+        const maskW split = searching && !clear;
+        if (ANY(split)) {
+            /* de Casteljau at the middle: the left half stays in b, the right waits on the stack. */
+            realW row[MAXDEG + 1], left[MAXDEG + 1], right[MAXDEG + 1];
+            for (int i = 0; i <= n; ++i) row[i] = b[i];
+            for (int r = 0; r <= n; ++r) {
+                left[r] = row[0];
+                right[n - r] = row[n - r];
+                for (int i = 0; i < n - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
+            }
+            push_RealStack(&stack, split, &top, right, n, unused, level + 1);
+            for (int k = 0; k <= n; ++k) b[k] = SELECT(b[k], left[k], split);
+            level = SELECT(level, level + 1, split);
         }
-        level[top + 1] = ++level[top];
-        top += 2;
+        searching = next_from_RealStack(&stack, searching, clear, &top, b, n, &unused, &level);
     }
-    return true;
+    return excluded;
 }
 
 /* Every root of P(c + u d) has |u| <= the returned value (Cauchy's bound, over the factors;
  * INFINITY when a leading coefficient vanishes). */
-real mixed_reach(const real *c, const real *d, __global const real *prm)
+realW mixed_reach(const realW *c, const realW *d, __global const real *prm)
 {
-    real a[MAXDEG + 1], reach = 0;
+    realW a[MAXDEG + 1], reach = 0;
+    maskW unbounded = MASK_FALSE;
     for (int part = 0; part < NPARTS; ++part) {
-        int n = surface_coefficients(part, c, d, prm, a);
-        if (a[n] == 0) return INFINITY;
-        real m = 0;
+        const int n = surface_coefficients(part, c, d, prm, a);
+        unbounded = unbounded || a[n] == 0;
+        realW m = 0;
         for (int k = 0; k < n; ++k) m = fmax(m, fabs(a[k] / a[n]));
         reach = fmax(reach, 1 + m);
     }
-    return reach;
+    return SELECT(reach, (realW)INFINITY, unbounded);
 }
 
 /* The ray's interval: (tmin, tmax], an unbounded one narrowed by Cauchy's bound about the ray's
  * point nearest the origin. */
-void mixed_interval(const real *o, const real *d, __global const real *prm, real tmin, real tmax,
-                    real *t0, real *t1)
+void mixed_interval(const realW *o, const realW *d, __global const real *prm, real tmin, real tmax,
+                    realW *t0, realW *t1)
 {
     *t0 = tmin;
     *t1 = tmax;
     if (isinf(tmax)) {
-        real dd = dot_n(d, d);
-        real tc = dd > 0 ? fmax(-dot_n(o, d) / dd, tmin) : tmin;
-        real centre[N];
-        for (int i = 0; i < N; ++i) centre[i] = o[i] + tc * d[i];
-        real reach = mixed_reach(centre, d, prm) * (1 + (real)1e-3);
-        *t0 = fmax(tmin, tc - reach);
+        const realW dd = dot_lanes(d, d);
+        const realW tc = SELECT((realW)tmin, fmax(-dot_lanes(o, d) / dd, (realW)tmin), dd > 0);
+        realW centre[N];
+        UNROLL for (int i = 0; i < N; ++i) centre[i] = o[i] + tc * d[i];
+        const realW reach = mixed_reach(centre, d, prm) * (1 + (real)1e-3);
+        *t0 = fmax((realW)tmin, tc - reach);
         *t1 = tc + reach;
     }
 }
 
-void mixed_ray(__global const real *origins, __global const real *directions, size_t ray, real *o, real *d)
+/* Rays ray .. ray + LANES - 1, one a lane. */
+void mixed_ray(__global const real *origins, __global const real *directions, size_t ray, realW *o, realW *d)
 {
-    for (int i = 0; i < N; ++i) {
-        o[i] = origins[ray * N + i];
-        d[i] = directions[ray * N + i];
+    UNROLL for (int i = 0; i < N; ++i) {
+        o[i] = load_lanes(origins + i, ray, N);
+        d[i] = load_lanes(directions + i, ray, N);
     }
 }
 
-/* The first root in (tmin, tmax] per ray, INFINITY where none. */
+/* The first root in (tmin, tmax] per ray, INFINITY where none (first_hit's answer on an empty
+ * interval). */
 __kernel void first_hits(__global const real *origins, __global const real *directions,
                          __global const real *prm, real tmin, real tmax, real tol, __global real *t_out)
 {
-    const size_t ray = get_global_id(0);
-    real o[N], d[N], t0, t1;
-    int part;
+    const size_t ray = get_global_id(0) * LANES;
+    realW o[N], d[N], t0, t1;
+    intW part = 0;
     mixed_ray(origins, directions, ray, o, d);
     mixed_interval(o, d, prm, tmin, tmax, &t0, &t1);
-    t_out[ray] = t1 > t0 ? first_hit(o, d, t0, t1, prm, tol, &part) : INFINITY;
+    store_lanes(t_out, ray, 1, first_hit(o, d, t0, t1, prm, tol, &part));
 }
 
 /* The first root in (tmin, tmax], its factor (-1: none), and trust[ray] = 1 when the answer holds:
@@ -121,68 +141,86 @@ __kernel void intersect_trust(__global const real *origins, __global const real 
                               __global const real *prm, real tmin, real tmax, real tol,
                               __global real *t_out, __global int *part_out, __global int *trust_out)
 {
-    const size_t ray = get_global_id(0);
-    real o[N], d[N], os[N], ds[N], back[N], rev[N], t0, t1;
+    const size_t ray = get_global_id(0) * LANES;
+    realW o[N], d[N], os[N], ds[N], back[N], rev[N], t0, t1;
     mixed_ray(origins, directions, ray, o, d);
     mixed_interval(o, d, prm, tmin, tmax, &t0, &t1);
-    int part = -1;
-    real w = t1 - t0;
-    bool trusted = isfinite(w) && w > 0;
-    real t = trusted ? first_hit(o, d, t0, t1, prm, tol, &part) : INFINITY;
-    if (!isfinite(t)) part = -1;
-    real s = part >= 0 ? (t - t0) / w : 1;
-    for (int i = 0; i < N; ++i) {
+    intW part = -1;
+    const realW w = t1 - t0;
+    maskW trusted = isfinite(w) && w > 0;
+    /* An untrusted lane gets an empty interval, which first_hit dismisses at once. */
+    realW t = SELECT((realW)INFINITY, first_hit(o, d, t0, SELECT(t0, t1, trusted), prm, tol, &part), trusted);
+    part = SELECT(part, (intW)-1, !isfinite(t));
+    const realW s = SELECT((realW)1, (t - t0) / w, part >= 0);
+    UNROLL for (int i = 0; i < N; ++i) {
         os[i] = o[i] + t0 * d[i];
         ds[i] = w * d[i];
         back[i] = os[i] + ds[i];
         rev[i] = -ds[i];
     }
-    real end = s;
-    /* The factor hit first, then the others in order. */
-    for (int j = 0; j < NPARTS && trusted; ++j) {
-        int k = part < 0 ? j : j == 0 ? part : j <= part ? j - 1 : j;
-        real a[MAXDEG + 1], c[MAXDEG + 1], slope;
-        int n = surface_coefficients(k, os, ds, prm, a);
+    /* The verdict is a conjunction over the factors of checks that each depend on that factor alone
+     * and on `end`, where the exclusion stops: the hit factor's clear-root test gives a hit its end,
+     * a miss keeps end = 1. So the factors can be checked in any order once every lane has its end
+     * (the one-ray kernel took the hit factor first for that), and stopping where a check fails
+     * saves work without changing the verdict. Here, first every factor's coefficients, what they
+     * lost, and in the lanes that hit it the clear-root test; then the exclusion. */
+    realW a[NPARTS][MAXDEG + 1], noise[NPARTS], end = s;
+    int degree[NPARTS];
+    for (int k = 0; k < NPARTS && ANY(trusted); ++k) {
+        realW c[MAXDEG + 1], slope;
+        const int n = degree[k] = surface_coefficients(k, os, ds, prm, a[k]);
         /* c: the same factor from the far end, c(u) = p(1 - u) in exact arithmetic. */
         surface_coefficients(k, back, rev, prm, c);
-        real far = horner_with_derivative(a, n, 1, &slope);
-        real size = 0, lost = fabs(c[0] - far) + fabs(c[1] + slope);
-        for (int i = 0; i <= n; ++i) size += fabs(a[i]);
-        real noise = MIXED_NOISE * REAL_EPS * size + lost;
-        if (!(lost <= MIXED_MAX_LOSS * size)) trusted = false;
-        if (trusted && k == part) {
-            real dp, v = horner_with_derivative(a, n, s, &dp);
-            real size_s = 0, bend = 0, power = 1;
+        const realW far = horner_with_derivative_lanes(a[k], n, (realW)1, &slope);
+        realW size = 0;
+        const realW lost = fabs(c[0] - far) + fabs(c[1] + slope);
+        for (int i = 0; i <= n; ++i) size += fabs(a[k][i]);
+        noise[k] = MIXED_NOISE * REAL_EPS * size + lost;
+        trusted = trusted && lost <= MIXED_MAX_LOSS * size;
+        const maskW hit = trusted && part == k;
+        if (ANY(hit)) {
+            realW dp, size_s = 0, bend = 0, power = 1;
+            const realW v = horner_with_derivative_lanes(a[k], n, s, &dp);
             for (int i = 0; i <= n; ++i, power *= s) {
-                size_s += fabs(a[i]) * power;
-                if (i >= 2) bend += i * (i - 1) * fabs(a[i]) * power / (s * s);
+                size_s += fabs(a[k][i]) * power;
+                if (i >= 2) bend += i * (i - 1) * fabs(a[k][i]) * power / (s * s);
             }
             /* Noise over |p'| is what no float can do better; the Newton step |p| / |p'| is what
              * the tolerance left, which polish removes, so it may be as large as the tolerance.
              * |p''| <= bend on [0, s], so p is monotonic on [s - reach, s]: no other root there. */
-            real error = (MIXED_NOISE * REAL_EPS * size_s + lost) / fabs(dp), step = fabs(v / dp);
-            real reach = bend > 0 ? fmin(fabs(dp) / bend, s) : s;
-            if (!(error <= MIXED_MAX_ERROR && step <= fmax((real)MIXED_MAX_ERROR, 2 * tol)
-                  && 4 * (error + step) + 2 * tol < reach)) trusted = false;
-            end = s - (real)0.5 * reach;
+            const realW error = (MIXED_NOISE * REAL_EPS * size_s + lost) / fabs(dp), step = fabs(v / dp);
+            const realW reach = SELECT(s, fmin(fabs(dp) / bend, s), bend > 0);
+            const maskW clear = error <= MIXED_MAX_ERROR && step <= fmax((real)MIXED_MAX_ERROR, 2 * tol)
+                                && 4 * (error + step) + 2 * tol < reach;
+            trusted = trusted && !(hit && !clear);
+            end = SELECT(end, s - (real)0.5 * reach, hit);
         }
-        if (trusted && end > 0 && !mixed_root_free(a, n, end, noise)) trusted = false;
     }
-    t_out[ray] = t;
-    part_out[ray] = part;
-    trust_out[ray] = trusted ? 1 : 0;
+    for (int k = 0; k < NPARTS && ANY(trusted); ++k)
+        trusted = trusted && mixed_root_free(a[k], degree[k], end, noise[k], trusted && end > 0);
+    store_lanes(t_out, ray, 1, t);
+    UNROLL for (int j = 0; j < LANES; ++j) {
+        part_out[ray + j] = LANE_INT(part, j);
+        trust_out[ray + j] = LANE_INT(trusted, j) ? 1 : 0;
+    }
 }
 
 /* Newton steps on P(x + u d) about the hit x = o + t d (where its expansion is best conditioned),
- * each kept only when it lowers |p|; for the rays with a hit (part >= 0). */
-__kernel void polish(__global const real *origins, __global const real *directions,
-                     __global const real *prm, __global const int *part, __global real *t)
+ * each kept only when it lowers |p|; for the rays with a hit (part >= 0), each lane on its factor. */
+__kernel void polish(__global const real *origins, __global const real *directions, __global const int *part,
+                     __global const real *prm, __global real *t)
 {
-    const size_t ray = get_global_id(0);
-    if (part[ray] < 0) return;
-    real o[N], d[N], x[N], a[MAXDEG + 1];
+    const size_t ray = get_global_id(0) * LANES;
+    intW factor;
+    UNROLL for (int j = 0; j < LANES; ++j) LANE_INT(factor, j) = part[ray + j];
+    realW o[N], d[N], x[N], a[MAXDEG + 1], hit = load_lanes(t, ray, 1);
     mixed_ray(origins, directions, ray, o, d);
-    for (int i = 0; i < N; ++i) x[i] = o[i] + t[ray] * d[i];
-    int n = surface_coefficients(part[ray], x, d, prm, a);
-    t[ray] += polish_root(a, n, 0);
+    UNROLL for (int i = 0; i < N; ++i) x[i] = o[i] + hit * d[i];
+    for (int k = 0; k < NPARTS; ++k) {
+        const maskW on = factor == k;
+        if (!ANY(on)) continue;
+        const int n = surface_coefficients(k, x, d, prm, a);
+        hit = SELECT(hit, hit + polish_root_lanes(a, n, (realW)0), on);
+    }
+    store_lanes(t, ray, 1, hit);
 }

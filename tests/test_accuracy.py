@@ -1,10 +1,12 @@
 """``algcl accuracy`` and mixed precision: the structure of the result and its sanity (a tighter
 tolerance never gives a larger error on the same rays, double is never worse than float, mixed is
 as right as double), not how fast anything is. One small study on the torus (one solver: two
-program builds) is shared by the tests."""
+program builds) is shared by the tests, and so are the mixed programs of a product of factors in
+packets and one ray a work-item (four builds)."""
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
@@ -12,8 +14,10 @@ import numpy as np
 import pytest
 
 import algcl
-from algcl import accuracy
+from algcl import accuracy, certify
 from algcl.errors import AlgclError
+from algcl.kernel import lanes_for
+from algcl.mixed import Programs
 
 TOLERANCES = (1e-3, 1e-6, 1e-12)
 RAYS, SIZE = 150, 32
@@ -93,6 +97,48 @@ def test_mixed_intersect_matches_double():
     assert np.array_equal(np.isfinite(mixed), np.isfinite(double))
     hit = np.isfinite(double)
     assert hit.any() and np.allclose(mixed[hit], double[hit], rtol=1e-9, atol=1e-9)
+
+
+# Steiner's surface cut by a plane: two factors, so a packet's lanes hit different factors, and about
+# a tenth of the rays are redone in double.
+STEINER_CUT = "(x^2 y^2 + y^2 z^2 + z^2 x^2 + x y z) * (x + y + z - 1/4) = 0"
+
+
+@pytest.fixture(scope="module")
+def steiner_cut():
+    return algcl.parse(STEINER_CUT)
+
+
+@pytest.fixture(scope="module")
+def packets(steiner_cut):
+    return Programs(steiner_cut)
+
+
+@pytest.fixture(scope="module")
+def one_ray(steiner_cut):
+    return Programs(steiner_cut, lanes=1)
+
+
+def test_the_mixed_programs_trace_the_devices_packets(packets, one_ray):
+    assert packets.lanes == {p: lanes_for(packets.context, p) for p in ("float", "double")}
+    assert one_ray.lanes == {"float": 1, "double": 1}
+
+
+@pytest.mark.parametrize("tmax", [1.0, math.inf])  # chords, and unbounded rays (mixed.cl's root bound)
+@pytest.mark.parametrize("precision", accuracy.PRECISIONS)
+def test_packets_give_the_one_ray_answers(packets, one_ray, steiner_cut, precision, tmax):
+    """Every lane does its ray's one-ray operations: the same t bit for bit, the same rays redone.
+    203 rays: not a whole number of packets (padded, then trimmed)."""
+    _, centre, radius = steiner_cut.camera(8, 8)
+    rays = certify.through_ball(np.random.default_rng(1), 203, radius, centre)
+    o, d = (rays.origins, rays.directions) if math.isinf(tmax) else \
+        accuracy.chords(rays.origins, rays.directions, centre, radius)[:2]
+    got, want = packets.intersect(o, d, precision, 0.0, tmax), one_ray.intersect(o, d, precision, 0.0, tmax)
+    assert len(got.t) == len(o) and np.isfinite(want.t).any() and not np.isfinite(want.t).all()
+    assert np.array_equal(got.t, want.t)
+    if precision == "mixed":
+        assert want.redone.any() and not want.redone.all()
+        assert np.array_equal(got.redone, want.redone)
 
 
 def test_missing_extras_are_one_clear_error(monkeypatch):
