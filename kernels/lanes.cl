@@ -122,12 +122,26 @@
 #define BITSW_OF_INT(v) AS_BITSW(v) /* intW has realW's lane width: its bits, for values >= 0 */
 #endif
 
-/* The polynomial helpers of the solvers, on lanes (common.cl keeps scalar forms of those that
- * scalar code uses). */
-realW horner_lanes(const realW *a, int degree, realW s) HORNER(realW)
+/* p(s) = sum a[k] s^k by Horner's rule. */
+realW horner_lanes(const realW *a, int degree, realW s)
+{
+    realW v = a[degree];
+    for (int k = degree - 1; k >= 0; --k)
+        v = v * s + a[k];
+    return v;
+}
 
+/* p(s) and p'(s) together. */
 realW horner_with_derivative_lanes(const realW *a, int degree, realW s, realW *dp)
-    HORNER_WITH_DERIVATIVE(realW)
+{
+    realW v = a[degree], dv = 0;
+    for (int k = degree - 1; k >= 0; --k) {
+        dv = dv * s + v;
+        v = v * s + a[k];
+    }
+    *dp = dv;
+    return v;
+}
 
 /* Whether p(s) is zero as far as rounding in p's coefficients can tell. */
 maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
@@ -137,8 +151,8 @@ maskW zero_within_rounding_lanes(const realW *a, int degree, realW s)
     return fabs(horner_lanes(a, degree, s)) <= ZERO_SLACK * REAL_EPS * size;
 }
 
-/* common.cl's polish_root: two Newton steps from s, each kept only where it lowers |p| (a lane
- * whose first step is refused refuses the second, from the same s, too). */
+/* Up to two Newton steps from s, each kept only where it lowers |p|, so that a good root is never
+ * made worse (a lane whose first step is refused refuses the second, from the same s, too). */
 realW polish_root_lanes(const realW *a, int degree, realW s)
 {
     for (int it = 0; it < 2; ++it) {
@@ -337,7 +351,7 @@ int bisection_levels(real tol)
 
 /* The isolators' stacks of right halves still to search, one stack per lane: an interval's
  * coefficients, its position and its level. A lane indexes its stack by its own count, so a push
- * or a pop copies lane by lane. Written once for the coefficient and position types, as HORNER is:
+ * or a pop copies lane by lane. Written once for the coefficient and position types:
  * RealStack (descartes, bernstein; mixed.cl, its position unused) and LongStack (descartes-fixed's
  * 64-bit integers). */
 #define LANE_STACK(Stack, C, P, LANE_C, LANE_P)                                                    \
