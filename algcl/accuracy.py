@@ -173,7 +173,7 @@ def measure_surface(name: str, *, solvers=None, tolerances=TOLERANCES, precision
                     found[precision, tol] = hits
         for precision, tol in configs:
             got = programs.intersect(so, sd, precision, 0.0, 1.0, tol).t
-            c = certify.Comparison(name, programs.solver, precision, truth, got)
+            c = certify.Comparison(name, programs.solver_at(precision), precision, truth, got)
             both = c.both_hit & true_hit
             normals = _normals(ref_programs, so[both] + got[both, None] * sd[both], truth.part[both], None)
             angles = _angles(normals, true_normals[both[true_hit]])
@@ -181,7 +181,8 @@ def measure_surface(name: str, *, solvers=None, tolerances=TOLERANCES, precision
             t_med, t_99 = _quantiles(c.rel_errors[c.both_hit])
             n_med, n_99 = _quantiles(angles)
             rows.append({
-                "surface": name, "degree": degree, "solver": programs.solver, "precision": precision,
+                "surface": name, "degree": degree, "solver": programs.solver_at(precision),
+                "precision": precision,
                 "tolerance": tol, "mrays_s": len(po) / statistics.median(seconds) / 1e6,
                 "mrays_s_min": len(po) / max(seconds) / 1e6, "mrays_s_max": len(po) / min(seconds) / 1e6,
                 "wrong_hit_miss": 1 - c.agreement, "t_error_median": t_med, "t_error_p99": t_99,
@@ -191,7 +192,7 @@ def measure_surface(name: str, *, solvers=None, tolerances=TOLERANCES, precision
                 "rays": len(so), "pixels": int(np.sum(in_clip)),
             })
             if log:
-                log(f"{name} {programs.solver} {precision} {tol:g}: {rows[-1]['mrays_s']:.2f} Mrays/s, "
+                log(f"{name} {rows[-1]['solver']} {precision} {tol:g}: {rows[-1]['mrays_s']:.2f} Mrays/s, "
                     f"image error {rows[-1]['image_error']:.2e}")
     return rows, check
 

@@ -66,13 +66,22 @@ class Programs:
         if not device_has_double(self.context):
             raise AlgclError(f"the device '{self.context.devices[0].name.strip()}' has no double precision, "
                              "which double and mixed precision need")
-        self.solver = solver_for(solver, scene.surface.max_part_degree)
+        # auto picks per precision, as a render does (solver_for: an isolator in float at degree 4)
+        self.solvers = {p: solver_for(solver, scene.surface.max_part_degree, p) for p in ("float", "double")}
         extra = "\n\n" + kernel_text("mixed")
         self.lanes = {p: lanes or lanes_for(self.context, p) for p in ("float", "double")}
-        self.programs = {p: build_program(self.context, program_source(scene.surface, self.solver, p,
+        self.programs = {p: build_program(self.context, program_source(scene.surface, self.solvers[p], p,
                                                                        lanes=self.lanes[p]) + extra)
                          for p in ("float", "double")}
         self.queue = cl.CommandQueue(self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
+
+    def solver_at(self, precision: str) -> str:
+        """The solver that answers at *precision*; for mixed, the float pass's and the double
+        redo's ("bernstein/closed") where they differ."""
+        if precision != "mixed":
+            return self.solvers[precision]
+        first, redo = self.solvers["float"], self.solvers["double"]
+        return first if first == redo else f"{first}/{redo}"
 
     def _launch(self, precision: str, name: str, rays: list, prm: np.ndarray, scalars: list,
                 outputs: list) -> float:

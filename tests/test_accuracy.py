@@ -16,7 +16,7 @@ import pytest
 import algcl
 from algcl import accuracy, certify
 from algcl.errors import AlgclError
-from algcl.kernel import lanes_for
+from algcl.kernel import lanes_for, solver_for
 from algcl.mixed import Programs
 
 TOLERANCES = (1e-3, 1e-6, 1e-12)
@@ -122,6 +122,14 @@ def one_ray(steiner_cut):
 def test_the_mixed_programs_trace_the_devices_packets(packets, one_ray):
     assert packets.lanes == {p: lanes_for(packets.context, p) for p in ("float", "double")}
     assert one_ray.lanes == {"float": 1, "double": 1}
+
+
+def test_auto_picks_per_precision_as_a_render_does(packets):
+    """Steiner's quartic: the Bernstein isolator in float, the closed forms in double; mixed's float
+    pass runs float's pick."""
+    assert packets.solvers == {"float": "bernstein", "double": "closed"}
+    assert packets.solvers == {p: solver_for("auto", 4, p) for p in ("float", "double")}
+    assert packets.solver_at("float") == "bernstein" and packets.solver_at("mixed") == "bernstein/closed"
 
 
 @pytest.mark.parametrize("tmax", [1.0, math.inf])  # chords, and unbounded rays (mixed.cl's root bound)
