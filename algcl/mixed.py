@@ -51,7 +51,8 @@ class Hits:
 
 
 class Programs:
-    """One scene's float and double programs for one solver, each with ``kernels/mixed.cl``
+    """One scene's float and double programs for one solver (auto: each precision's pick,
+    ``self.solvers``), each with ``kernels/mixed.cl``
     appended (so one pair of builds serves all three precisions) and tracing *lanes* rays a
     work-item (None: the device's packets for each precision; ``self.lanes``), and a profiling
     queue. An unbounded interval is narrowed by a root bound (mixed.cl's, not
