@@ -223,12 +223,15 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
 def _towards_in_flat(basis, towards) -> list[float]:
     """A directional light as the kernel takes it: the unit direction towards it seen within the
     flat of the image (an n-dimensional light at full strength; none where it is perpendicular to
-    the flat), padded to n values. The same at every pixel, so found here once (per pixel it was 5%
-    of Kummer's render)."""
-    flat = np.asarray(basis) @ np.asarray(towards, float)
+    the flat, to within rounding), padded to n values. The same at every pixel, so found here once
+    (per pixel it cost 9-11% of Kummer's render)."""
+    v = np.asarray(towards, float)
+    v = v / np.abs(v).max()  # so that a light given as (1e200, ...) has a finite length
+    flat = np.asarray(basis) @ v
     length = float(np.linalg.norm(flat))
-    unit = flat / length if length > 0 else np.zeros(3)
-    return [*unit, *[0.0] * (len(towards) - 3)]
+    # The basis is orthonormal, so |flat| <= |v|; a projection of rounding's size is no light.
+    unit = flat / length if length > 1e-9 * float(np.linalg.norm(v)) else np.zeros(3)
+    return [*unit, *[0.0] * (len(v) - 3)]
 
 
 def band_rows(width: int, tile_y: int, samples: int = 1) -> int:

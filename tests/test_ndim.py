@@ -40,6 +40,25 @@ def test_a_rotated_flat_is_the_substituted_surface():
     assert_same_picture(flat, solid)
 
 
+def test_a_light_is_seen_within_the_flat():
+    """A directional light with a w part lights the slice as its projection into the flat does
+    the 3-D surface (at full strength); one perpendicular to the flat (here to within rounding:
+    its projection is ~1e-16, not 0) lights nothing, leaving the ambient term."""
+    basis = (3 / 5, 0, 0, 4 / 5, 0, 1, 0, 0, 0, 0, 1, 0)
+    grey = dict(front=(0.5, 0.5, 0.5), back=(0.5, 0.5, 0.5), ambient=0.2, **VIEW)
+    scene = four_d()
+    flat = scene.render(48, 48, flat_point=(0, 0, 0, 0.2), flat_basis=basis, lights=[(0, 3, 0, 5)], **grey)
+    text = QUARTIC.format(x="(3/5 x)", y="y", z="z", w="(1/5 + 4/5 x)")
+    solid = algcl.parse(text).render(48, 48, lights=[(4, 3, 0)], **grey)  # (0, 3, 0, 5) in the flat
+    assert_same_picture(flat, solid)
+    np.testing.assert_allclose(flat.rgba, solid.rgba, atol=1e-6)
+    perpendicular = scene.render(48, 48, flat_point=(0, 0, 0, 0.2), flat_basis=basis,
+                                 lights=[(-4, 1e-15, 0, 3)], **grey)
+    hits = perpendicular.hits
+    assert hits.mean() > 0.1
+    np.testing.assert_allclose(perpendicular.rgba[hits][:, :3], 0.1, atol=1e-7)
+
+
 def test_the_papers_camera_in_4d():
     scene = four_d()
     cam, centre, _ = scene.camera(32, 32, {"flat_point": (0, 0, 0, 0.3), **VIEW})
