@@ -9,8 +9,8 @@
  * done keeps computing with its lane masked off: lanes run in step, a loop runs while ANY lane needs
  * it.
  *
- * A solver's text stands alone (tests build common.cl + one solver), so it may bring this file with
- * it: the guard keeps one copy per program.
+ * A solver's text stands alone (tests build common.cl + one solver), so it brings this file with it:
+ * the guard keeps one copy per program.
  */
 #ifndef ALGCL_LANES
 #define ALGCL_LANES
@@ -351,14 +351,14 @@ int bisection_levels(real tol)
 
 /* The isolators' stacks of right halves still to search, one stack per lane: an interval's
  * coefficients, its position and its level. A lane indexes its stack by its own count, so a push
- * or a pop copies lane by lane. Written once for the coefficient and position types:
- * RealStack (descartes, bernstein; mixed.cl, its position unused) and LongStack (descartes-fixed's
- * 64-bit integers). */
-#define LANE_STACK(Stack, C, P, LANE_C, LANE_P)                                                    \
+ * or a pop copies lane by lane. Written once for the coefficient and position types and the depth:
+ * RealStack (descartes, bernstein) and LongStack (descartes-fixed's 64-bit integers), MAXDEPTH
+ * deep; mixed.cl's PieceStack. */
+#define LANE_STACK(Stack, C, P, LANE_C, LANE_P, DEPTH)                                             \
 typedef struct {                                                                                    \
-    C c[MAXDEPTH][MAXDEG + 1];                                                                      \
-    P pos[MAXDEPTH];                                                                                \
-    intW level[MAXDEPTH];                                                                           \
+    C c[DEPTH][MAXDEG + 1];                                                                         \
+    P pos[DEPTH];                                                                                   \
+    intW level[DEPTH];                                                                              \
 } Stack;                                                                                            \
                                                                                                     \
 /* In the lanes of m: c[0..degree], pos and level onto the lane's stack, whose top grows by one. */ \
@@ -393,8 +393,8 @@ maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int
     }                                                                                               \
     return active && !(done && !pop);                                                               \
 }
-LANE_STACK(RealStack, realW, realW, LANE, LANE)
-LANE_STACK(LongStack, longW, ulongW, LANE_LONG, LANE_ULONG)
+LANE_STACK(RealStack, realW, realW, LANE, LANE, MAXDEPTH)
+LANE_STACK(LongStack, longW, ulongW, LANE_LONG, LANE_ULONG, MAXDEPTH)
 
 /* p = a[0..degree] in the lanes of m, the constant 1 elsewhere: a polynomial without roots, which
  * every solver dismisses at once, for a solver run on a whole packet on behalf of some lanes. */

@@ -6,16 +6,17 @@
  * Uses only first_hit, surface_coefficients and the helpers of lanes.cl.
  *
  * Lane-generic (kernels/lanes.cl), LANES rays a work-item as a render's packets: each lane does the
- * operations the one-ray kernels did on its ray, so its t, factor and verdict are theirs bit for bit;
- * a lane whose verdict is settled is masked off, and work no lane needs is skipped. */
+ * operations a LANES 1 build does on its ray, so its t, factor and verdict are the same bit for bit
+ * at every LANES (tests/test_accuracy.py); a lane whose verdict is settled is masked off, and work no
+ * lane needs is skipped. */
 
 #define MIXED_DEPTH 12       /* exclusion: pieces down to 2^-12 of the interval, near a root only */
 #define MIXED_MAX_ERROR 1e-3 /* a float root estimated worse than this (of the interval) is redone */
 #define MIXED_MAX_LOSS 1e-3  /* coefficients with less than ~10 good bits left are redone */
 #define MIXED_NOISE 2        /* coefficient rounding, in REAL_EPS of their size (1, 2 and 8 measured alike) */
-#if MIXED_DEPTH > MAXDEPTH
-#error "mixed_root_free's pieces wait on a RealStack, MAXDEPTH deep"
-#endif
+/* The pieces mixed_root_free has still to look at: one per level at most, as the left half is
+ * searched first and each split pushes one right half. */
+LANE_STACK(PieceStack, realW, realW, LANE, LANE, MIXED_DEPTH)
 
 /* Whether every Bernstein coefficient is beyond the noise, all of one sign. */
 maskW mixed_one_sign(const realW *b, int n, realW noise)
@@ -47,7 +48,7 @@ maskW mixed_root_free(const realW *a, int n, realW h, realW noise, maskW todo)
     }
     for (int i = 1; i <= n; ++i)
         for (int k = n; k >= i; --k) b[k] += b[k - 1];
-    RealStack stack; /* position: unused */
+    PieceStack stack; /* position: unused */
     intW top = 0, level = 0;
     realW unused = 0;
     maskW excluded = MASK_TRUE, searching = todo;
@@ -58,7 +59,9 @@ maskW mixed_root_free(const realW *a, int n, realW h, realW noise, maskW todo)
         searching = searching && !deepest;
         const maskW split = searching && !clear;
         if (ANY(split)) {
-            /* de Casteljau at the middle: the left half stays in b, the right waits on the stack. */
+            /* de Casteljau at the middle: the left half stays in b, the right waits on the stack.
+             * (solve_bernstein.cl's split, at a degree known only here at run time: that one is
+             * unrolled over its DEG, the render's hot loop.) */
             realW row[MAXDEG + 1], left[MAXDEG + 1], right[MAXDEG + 1];
             for (int i = 0; i <= n; ++i) row[i] = b[i];
             for (int r = 0; r <= n; ++r) {
@@ -66,11 +69,11 @@ maskW mixed_root_free(const realW *a, int n, realW h, realW noise, maskW todo)
                 right[n - r] = row[n - r];
                 for (int i = 0; i < n - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
             }
-            push_RealStack(&stack, split, &top, right, n, unused, level + 1);
+            push_PieceStack(&stack, split, &top, right, n, unused, level + 1);
             for (int k = 0; k <= n; ++k) b[k] = SELECT(b[k], left[k], split);
             level = SELECT(level, level + 1, split);
         }
-        searching = next_from_RealStack(&stack, searching, clear, &top, b, n, &unused, &level);
+        searching = next_from_PieceStack(&stack, searching, clear, &top, b, n, &unused, &level);
     }
     return excluded;
 }
@@ -160,9 +163,8 @@ __kernel void intersect_trust(__global const real *origins, __global const real 
     }
     /* The verdict is a conjunction over the factors of checks that each depend on that factor alone
      * and on `end`, where the exclusion stops: the hit factor's clear-root test gives a hit its end,
-     * a miss keeps end = 1. So the factors can be checked in any order once every lane has its end
-     * (the one-ray kernel took the hit factor first for that), and stopping where a check fails
-     * saves work without changing the verdict. Here, first every factor's coefficients, what they
+     * a miss keeps end = 1. So the factors can be checked in any order once every lane has its end,
+     * and stopping where a check fails saves work without changing the verdict. Here, first every factor's coefficients, what they
      * lost, and in the lanes that hit it the clear-root test; then the exclusion. */
     realW a[NPARTS][MAXDEG + 1], noise[NPARTS], end = s;
     int degree[NPARTS];

@@ -1,8 +1,9 @@
 /* Shading a hit: Blinn-Phong under directional and point lights, optionally shadowed, with the
  * intersection curves drawn over it. Lane-generic (kernels/lanes.cl), shadow rays included.
  * Shading happens in the 3-flat that the image's rays span (for 3 coordinates, the space itself):
- * the gradient, view and light vectors are projected onto its orthonormal basis B, so a slice of a
- * hypersurface is lit like the 3-D surface it is.
+ * the gradient, view and point-light vectors are projected onto its orthonormal basis B (a
+ * directional light comes projected from the host: algcl/render.py), so a slice of a hypersurface
+ * is lit like the 3-D surface it is.
  */
 
 /* Add a light of colour c from the unit direction L to the diffuse and specular sums, in the lanes

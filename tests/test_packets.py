@@ -1,6 +1,6 @@
-"""Ray packets (kernels/lanes.cl): the certified conformance suite's cases for the lane-generic
-solvers, run with `Scene.intersect` tracing LANES rays per work-item, and the maths layer's error
-bounds (kernels/lanes.cl).
+"""Ray packets (kernels/lanes.cl): the certified conformance suite's cases for every solver, run
+with `Scene.intersect` tracing LANES rays per work-item, and the maths layer's error bounds
+(kernels/lanes.cl).
 
 The conformance cases are tests/test_certified.py's own functions, with their ray sets, truth and
 bars, called while ``Scene.intersect`` traces packets: 4 doubles or 8 floats a work-item (PoCL's
