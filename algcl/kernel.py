@@ -53,7 +53,9 @@ def _solvers() -> dict[str, int]:
             first = f.read_text().split("\n", 1)[0]
             m = re.fullmatch(r"// algcl solver: max degree (\d+)(?:; falls back on [\w-]+)?\s*", first)
             if m is None:
-                raise AssertionError(f"{f.name} does not start with '// algcl solver: max degree N'")
+                raise AssertionError(f"{f.name} does not start with '// algcl solver: max degree N' "
+                                     "(and perhaps '; falls back on NAME'; there is no '; lanes' marker "
+                                     "any more: every solver is written on the lane types)")
             found[f.name[len("solve_"):-len(".cl")]] = min(int(m.group(1)), MAX_DEGREE)
     return dict(sorted(found.items()))
 

@@ -111,7 +111,10 @@ def steiner_cut():
 
 @pytest.fixture(scope="module")
 def packets(steiner_cut):
-    return Programs(steiner_cut)
+    programs = Programs(steiner_cut)
+    if set(programs.lanes.values()) == {1}:
+        pytest.skip("the device traces one ray a work-item: no packets to compare")
+    return programs
 
 
 @pytest.fixture(scope="module")
