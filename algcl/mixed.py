@@ -52,11 +52,10 @@ class Hits:
 
 class Programs:
     """One scene's float and double programs for one solver (auto: each precision's pick,
-    ``self.solvers``), each with ``kernels/mixed.cl``
-    appended (so one pair of builds serves all three precisions) and tracing *lanes* rays a
-    work-item (None: the device's packets for each precision; ``self.lanes``), and a profiling
-    queue. An unbounded interval is narrowed by a root bound (mixed.cl's, not
-    `Scene.intersect`'s)."""
+    ``self.solvers``), each with ``kernels/mixed.cl`` appended (so one pair of builds serves all
+    three precisions) and tracing *lanes* rays a work-item (None: the device's packets for each
+    precision; ``self.lanes``), and a profiling queue. An unbounded interval is narrowed by a root
+    bound (mixed.cl's, not `Scene.intersect`'s)."""
 
     def __init__(self, scene, solver: str | None = "auto", device: str | None = None,
                  lanes: int | None = None):
