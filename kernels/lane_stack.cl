@@ -1,13 +1,15 @@
 /* The isolators' stacks of right halves still to search, one stack per lane: an interval's
  * coefficients, its position and its level. A lane indexes its stack by its own count, so a push
- * or a pop copies lane by lane. Written once for the coefficient and position types and the depth:
+ * or a pop copies lane by lane, from the lane's vector into the stack's scalars of that lane and back
+ * (lanes.cl's LANE and SET_LANE). Written once for the coefficient and position types, vector and
+ * scalar, and the depth:
  * RealStack (descartes, bernstein) and LongStack (descartes-fixed's 64-bit integers), MAXDEPTH
  * deep; mixed.cl's PieceStack. */
-#define LANE_STACK(Stack, C, P, LANE_C, LANE_P, DEPTH)                                             \
+#define LANE_STACK(Stack, C, P, C_LANE, P_LANE, LANE_C, LANE_P, SET_LANE_C, SET_LANE_P, DEPTH)    \
 typedef struct {                                                                                    \
-    C c[DEPTH][MAXDEG + 1];                                                                         \
-    P pos[DEPTH];                                                                                   \
-    intW level[DEPTH];                                                                              \
+    C_LANE c[DEPTH][MAXDEG + 1][LANES];                                                             \
+    P_LANE pos[DEPTH][LANES];                                                                       \
+    int level[DEPTH][LANES];                                                                        \
 } Stack;                                                                                            \
                                                                                                     \
 /* In the lanes of m: c[0..degree], pos and level onto the lane's stack, whose top grows by one. */ \
@@ -16,9 +18,9 @@ void push_##Stack(Stack *s, maskW m, intW *top, const C *c, int degree, P pos, i
     UNROLL for (int i = 0; i < LANES; ++i) {                                                        \
         if (!LANE_INT(m, i)) continue;                                                              \
         const int t = LANE_INT(*top, i);                                                            \
-        for (int k = 0; k <= degree; ++k) LANE_C(s->c[t][k], i) = LANE_C(c[k], i);                  \
-        LANE_P(s->pos[t], i) = LANE_P(pos, i);                                                      \
-        LANE_INT(s->level[t], i) = LANE_INT(level, i);                                              \
+        for (int k = 0; k <= degree; ++k) s->c[t][k][i] = LANE_C(c[k], i);                          \
+        s->pos[t][i] = LANE_P(pos, i);                                                              \
+        s->level[t][i] = LANE_INT(level, i);                                                        \
     }                                                                                               \
     *top = SELECT(*top, *top + 1, m);                                                               \
 }                                                                                                   \
@@ -35,13 +37,12 @@ maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int
         UNROLL for (int i = 0; i < LANES; ++i) {                                                    \
             if (!LANE_INT(pop, i)) continue;                                                        \
             const int t = LANE_INT(*top, i);                                                        \
-            for (int k = 0; k <= degree; ++k) LANE_C(c[k], i) = LANE_C(s->c[t][k], i);              \
-            LANE_P(*pos, i) = LANE_P(s->pos[t], i);                                                 \
-            LANE_INT(*level, i) = LANE_INT(s->level[t], i);                                         \
+            for (int k = 0; k <= degree; ++k) SET_LANE_C(c[k], i, s->c[t][k][i]);                   \
+            SET_LANE_P(*pos, i, s->pos[t][i]);                                                      \
+            SET_LANE_INT(*level, i, s->level[t][i]);                                                \
         }                                                                                           \
     }                                                                                               \
     return active && !(done && !pop);                                                               \
 }
-LANE_STACK(RealStack, realW, realW, LANE, LANE, MAXDEPTH)
-LANE_STACK(LongStack, longW, ulongW, LANE_LONG, LANE_ULONG, MAXDEPTH)
-
+LANE_STACK(RealStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MAXDEPTH)
+LANE_STACK(LongStack, longW, ulongW, long, ulong, LANE_LONG, LANE_ULONG, SET_LANE_LONG, SET_LANE_ULONG, MAXDEPTH)

@@ -21,10 +21,14 @@ typedef long longW; /* 64-bit integers whatever the precision (descartes-fixed) 
 typedef ulong ulongW;
 #define SELECT(a, b, m) ((m) ? (b) : (a)) /* b where m, else a */
 #define ANY(m) (m)
-#define LANE(v, i) (v) /* lane i of a realW, an lvalue */
+#define LANE(v, i) (v) /* the value of lane i of a realW */
 #define LANE_INT(v, i) (v)
 #define LANE_LONG(v, i) (v)
 #define LANE_ULONG(v, i) (v)
+#define SET_LANE(v, i, x) ((v) = (x)) /* lane i of the realW variable v set to x */
+#define SET_LANE_INT(v, i, x) ((v) = (x))
+#define SET_LANE_LONG(v, i, x) ((v) = (x))
+#define SET_LANE_ULONG(v, i, x) ((v) = (x))
 #define TO_REALW(v) ((real)(v))
 #define TO_UINTW(v) ((uint)(v))
 #define TO_LONGW(v) ((long)(v))
@@ -60,11 +64,22 @@ typedef VECTOR(ulong, LANES) ulongW;
 #define TO_EXPONENTW(v) VECTOR(convert_int, LANES)(v)
 #define AS_LONGW(v) VECTOR(as_long, LANES)(v)
 #define AS_ULONGW(v) VECTOR(as_ulong, LANES)(v)
-/* Lane i of a vector as an lvalue, through a pointer to its element type. */
-#define LANE(v, i) (((real *)&(v))[i])
-#define LANE_INT(v, i) (((lane_int *)&(v))[i])
-#define LANE_LONG(v, i) (((long *)&(v))[i])
-#define LANE_ULONG(v, i) (((ulong *)&(v))[i])
+/* Lane i of a vector, read through a union of the vector and an array of its elements (C99 and
+ * OpenCL C define reading a union member other than the one last stored as reinterpreting its
+ * bytes; a pointer of the element type to the vector would break the aliasing rules, which a newer
+ * compiler may rely on), and written as a blend: no memory, and nothing undefined. */
+typedef union { realW whole; real lane[LANES]; } realW_lanes;
+typedef union { intW whole; lane_int lane[LANES]; } intW_lanes;
+typedef union { longW whole; long lane[LANES]; } longW_lanes;
+typedef union { ulongW whole; ulong lane[LANES]; } ulongW_lanes;
+#define LANE(v, i) (((realW_lanes){ (v) }).lane[i])
+#define LANE_INT(v, i) (((intW_lanes){ (v) }).lane[i])
+#define LANE_LONG(v, i) (((longW_lanes){ (v) }).lane[i])
+#define LANE_ULONG(v, i) (((ulongW_lanes){ (v) }).lane[i])
+#define SET_LANE(v, i, x) ((v) = SELECT((v), (realW)(x), LANE_INDEX == (i)))
+#define SET_LANE_INT(v, i, x) ((v) = SELECT((v), (intW)(x), LANE_INDEX == (i)))
+#define SET_LANE_LONG(v, i, x) ((v) = SELECT((v), (longW)(x), LONG_MASK(LANE_INDEX == (i))))
+#define SET_LANE_ULONG(v, i, x) ((v) = SELECT((v), (ulongW)(x), LONG_MASK(LANE_INDEX == (i))))
 /* Not select(), any() and all(), which PoCL makes library calls: the conditional operator on
  * vectors is one blend, OR-ing halves a few instructions. */
 #define SELECT(a, b, m) ((m) ? (b) : (a))
@@ -115,8 +130,8 @@ typedef VECTOR(BITS_TYPE, LANES) bitsW;
  * one per lane ... */
 realW load_lanes(__global const real *p, size_t first, int stride)
 {
-    realW v;
-    UNROLL for (int j = 0; j < LANES; ++j) LANE(v, j) = p[(first + j) * stride];
+    realW v = 0;
+    UNROLL for (int j = 0; j < LANES; ++j) SET_LANE(v, j, p[(first + j) * stride]);
     return v;
 }
 

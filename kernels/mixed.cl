@@ -16,7 +16,7 @@
 #define MIXED_NOISE 2        /* coefficient rounding, in REAL_EPS of their size (1, 2 and 8 measured alike) */
 /* The pieces mixed_root_free has still to look at: one per level at most, as the left half is
  * searched first and each split pushes one right half. */
-LANE_STACK(PieceStack, realW, realW, LANE, LANE, MIXED_DEPTH)
+LANE_STACK(PieceStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MIXED_DEPTH)
 
 /* Whether every Bernstein coefficient is beyond the noise, all of one sign. */
 maskW mixed_one_sign(const realW *b, int n, realW noise)
@@ -213,8 +213,8 @@ __kernel void polish(__global const real *origins, __global const real *directio
                      __global const real *prm, __global real *t)
 {
     const size_t ray = get_global_id(0) * LANES;
-    intW factor;
-    UNROLL for (int j = 0; j < LANES; ++j) LANE_INT(factor, j) = part[ray + j];
+    intW factor = 0;
+    UNROLL for (int j = 0; j < LANES; ++j) SET_LANE_INT(factor, j, part[ray + j]);
     realW o[N], d[N], x[N], a[MAXDEG + 1], hit = load_lanes(t, ray, 1);
     mixed_ray(origins, directions, ray, o, d);
     UNROLL for (int i = 0; i < N; ++i) x[i] = o[i] + hit * d[i];
