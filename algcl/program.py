@@ -262,7 +262,10 @@ class Program:
     ``trace.cl`` and, unless *effects* is None, the render pieces of *effects*. Without a surface:
     copies of *solver* at *degrees* only, in *dimension* coordinates (a solver's own tests and
     benchmarks). *kernels* names further kernel files to append and *entry* is C text appended
-    last (a test's or a benchmark's own kernel).
+    last (a test's or a benchmark's own kernel). With *contract* False the program forbids the
+    compiler to fuse a * b + c into one rounding (``#pragma OPENCL FP_CONTRACT OFF``; OpenCL C
+    allows fusing by default, and implementations differ in where they do it): every operation
+    then rounds as written, on every implementation.
     """
 
     precision: str = "double"
@@ -275,6 +278,7 @@ class Program:
     dimension: int = 3
     kernels: tuple[str, ...] = ()
     entry: str = ""
+    contract: bool = True
 
     def __post_init__(self):
         if self.precision not in PRECISIONS:
@@ -346,6 +350,8 @@ class Program:
                  f"{self.precision} precision"]
         if self.lanes > 1:
             words[-1] += f"; {self.lanes} rays per work-item"
+        if not self.contract:
+            words[-1] += "; no fused multiply-adds"
         if self.surface is not None and self.effects is not None:
             words[-1] += f"; effects: {self.effects.describe()}"
         return ", ".join(words)
@@ -360,6 +366,8 @@ class Program:
         defines = "".join(f"#define {name} {value}\n" for name, value in self.defines().items())
         head = f"/* algcl: {self.describe()} */\n" + ("#define REAL_DOUBLE\n" if self.precision == "double"
                                                       else "") + defines
+        if not self.contract and self.platform != "c++":  # C++ (count_ops.hpp) counts, never fuses
+            head += "#pragma OPENCL FP_CONTRACT OFF\n"
         parts = [head]
         if self.platform == "c++":
             parts[0] += f"#define COUNTED_TYPE {self.precision}\n"

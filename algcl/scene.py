@@ -36,7 +36,7 @@ from .sources import source_at
 from .view import DEFAULTS as DEFAULTS
 from .view import VIEW_OVERRIDES, ViewSettings, check_file
 
-RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes")
+RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes", "contract")
 # The highest degree (of P's largest irreducible factor, what a root finder sees) that float renders
 # without visible loss: in docs/accuracy.md's figures float's image error is at most 0.02% of the
 # pixels through degree 6 (Steiner, Kummer, the cusp, Barth's sextic), and 1.1% at degree 8
@@ -133,14 +133,15 @@ class Scene:
             values[name] = value
         return np.array(list(values.values()) or [0.0], dtype=np.float64)
 
-    def _program(self, solver, precision, device, effects: Effects | None = None, lanes: int | None = 1):
+    def _program(self, solver, precision, device, effects: Effects | None = None, lanes: int | None = 1,
+                 contract: bool = True):
         """The built program, its context, solver and precision; *lanes* rays per work-item (None:
-        the device's choice)."""
-        context, program = self._program_for(solver, precision, device, effects, lanes)
+        the device's choice); *contract*: whether the compiler may fuse multiply-adds (`Program`)."""
+        context, program = self._program_for(solver, precision, device, effects, lanes, contract)
         return context, build(context, program), program.solver, program.precision, program.lanes
 
     def _program_for(self, solver, precision, device, effects: Effects | None,
-                     lanes: int | None) -> tuple[object, Program]:
+                     lanes: int | None, contract: bool = True) -> tuple[object, Program]:
         """The device's context and the `Program` for these choices, unbuilt."""
         context = devices.context_for(device)
         if precision is None:
@@ -151,9 +152,12 @@ class Scene:
         if lanes is None:
             lanes = lanes_for(context, precision)
         solver = solver_for(solver, self.surface.max_part_degree, precision)
-        key = (solver, precision, effects or Effects(), lanes, platform_of(context))
+        if not isinstance(contract, bool):
+            raise AlgclError(f"contract must be True or False, not {contract!r}")
+        key = (solver, precision, effects or Effects(), lanes, platform_of(context), contract)
         if key not in self._programs:
-            self._programs[key] = Program(precision, lanes, self.surface, solver, key[2], key[4])
+            self._programs[key] = Program(precision, lanes, self.surface, solver, key[2], key[4],
+                                          contract=contract)
         return context, self._programs[key]
 
     def render_program(self, **overrides) -> Program:
@@ -167,7 +171,8 @@ class Scene:
         camera = self.camera(64, 64, overrides)[0]
         effects, _ = self._settings(camera, overrides)
         return self._program_for(self.view("solver", overrides), self.view("precision", overrides),
-                                 overrides.get("device"), effects, overrides.get("lanes"))[1]
+                                 overrides.get("device"), effects, overrides.get("lanes"),
+                                 overrides.get("contract", True))[1]
 
     def camera(self, width: int, height: int,
                overrides: dict | None = None) -> tuple[Camera, np.ndarray, float]:
@@ -190,7 +195,8 @@ class Scene:
     def render(self, width: int = 512, height: int = 512, **overrides: Any) -> Image:
         """Render the surface; *overrides* replace view settings (``eye``, ``fov``, ``clip``, ...,
         the effects ``shadows``, ``aa``, ``mode``, ...: see docs/eq-format.md) or set ``params``
-        (a dict), ``solver``, ``precision``, ``tolerance``, ``device`` and ``progress``. ``lights``
+        (a dict), ``solver``, ``precision``, ``tolerance``, ``device``, ``progress``, ``lanes`` and
+        ``contract`` (False: no fused multiply-adds, as `intersect`). ``lights``
         is a list of direction vectors or dicts such as ``{"point": (2, 0, 3), "colour": (1, 1, 1)}``;
         ``cuts`` and ``curves`` are lists of planes (n, c) meaning n.x = c.
 
@@ -209,7 +215,7 @@ class Scene:
         effects, shading = self._settings(camera, overrides)
         context, program, solver, precision, lanes = self._program(
             self.view("solver", overrides), self.view("precision", overrides), overrides.get("device"),
-            effects, overrides.get("lanes"))
+            effects, overrides.get("lanes"), overrides.get("contract", True))
         tolerance = self._tolerance(overrides, precision)
         degree = self.surface.max_part_degree
         if precision == "float" and degree > FLOAT_TRUSTED_DEGREE and not self._warned_float:
@@ -254,14 +260,16 @@ class Scene:
     def intersect(self, origins: ArrayLike, directions: ArrayLike, *, tmin: float = 0.0,
                   tmax: float = math.inf, solver: str = "auto", precision: str = "double",
                   params: dict | None = None, tolerance: float | None = None, device: str | None = None,
-                  lanes: int = 1) -> np.ndarray:
+                  lanes: int = 1, contract: bool = True) -> np.ndarray:
         """The first root t in (tmin, tmax] of P(o + t d) for each ray, ``inf`` where none.
 
         *origins* and *directions* have shape (N, n); directions are not normalised and no clip
         is applied. This runs the kernels' own first-hit code, *lanes* rays per work-item as a
         render's packets do (1, 2, 4, 8 or 16; None: the device's choice). *precision* "mixed"
         is float with the rays it cannot vouch for redone in double (`algcl.mixed`; in the
-        device's packets, *lanes* ignored).
+        device's packets, *lanes* ignored). *contract* False forbids the OpenCL compiler to fuse
+        a * b + c into one rounding (it may by default, and implementations differ in where): every
+        operation rounds as written, a little slower (docs/devices.md, "Portable kernels").
 
         >>> load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]]).round(12).tolist()
         [4.0]
@@ -278,7 +286,8 @@ class Scene:
 
             return intersect(self, o, d, tmin=tmin, tmax=tmax, solver=solver, params=params,
                              tolerance=tolerance, device=device)
-        context, program, _, precision, lanes = self._program(solver, precision, device, None, lanes)
+        context, program, _, precision, lanes = self._program(solver, precision, device, None, lanes,
+                                                              contract)
         tol = self._tolerance({"tolerance": tolerance}, precision)
         dtype = np.float64 if precision == "double" else np.float32
         if dtype is np.float32:

@@ -96,14 +96,16 @@ def reference(kind: str, name: str, precision: str, tmin: float = 0.0,
 
 
 def compare(kind: str, name: str, solver: str, precision: str, tmin: float = 0.0,
-            tmax: float = math.inf, *, device=None, lanes: int | None = 1) -> certify.Comparison:
+            tmax: float = math.inf, *, device=None, lanes: int | None = 1,
+            **options) -> certify.Comparison:
     surface = scene(name).surface
     degree = getattr(surface, "max_part_degree", surface.degree)  # the largest factor drawn
     if SOLVERS[solver] < degree:
         pytest.skip(f"the {solver} solver handles degree <= {SOLVERS[solver]}, {name} has degree {degree}")
     r = rays(kind, name)
     return certify.compare(scene(name), r.origins, r.directions, solver, precision, tmin, tmax,
-                           reference=reference(kind, name, precision, tmin, tmax), device=device, lanes=lanes)
+                           reference=reference(kind, name, precision, tmin, tmax), device=device, lanes=lanes,
+                           **options)
 
 
 def cases(names, known: dict | None = None, fast=()):
@@ -290,6 +292,22 @@ def test_random_rays_through_the_surface(name, solver, device, lanes):
     c = compare("ball", name, solver, "double", device=device, lanes=lanes)
     assert c.agreement >= AGREEMENT, c.report(RTOL, None, CONDITION)
     assert not c.failures(RTOL, None, CONDITION), c.report(RTOL, None, CONDITION)
+
+
+@pytest.mark.parametrize("name, solver", cases(["torus", "steiner"], fast={("steiner", "bernstein")}))
+@pytest.mark.usefixtures("needs_double")
+def test_answers_do_not_depend_on_fused_multiply_adds(name, solver, device, lanes):
+    """The same 2000 rays with the compiler free to fuse a * b + c (OpenCL C's default, which PoCL
+    takes) and forbidden to (``contract=False``): both meet the bars, they agree on every hit and
+    miss, and their roots differ by no more than the bars allow either."""
+    fused = compare("ball", name, solver, "double", device=device, lanes=lanes)
+    plain = compare("ball", name, solver, "double", device=device, lanes=lanes, contract=False)
+    for c in (fused, plain):
+        assert c.agreement >= AGREEMENT, c.report(RTOL, None, CONDITION)
+        assert not c.failures(RTOL, None, CONDITION), c.report(RTOL, None, CONDITION)
+    assert np.array_equal(np.isfinite(fused.got), np.isfinite(plain.got))
+    hit = np.isfinite(fused.got) & (fused.truth.condition <= CONDITION)
+    np.testing.assert_allclose(plain.got[hit], fused.got[hit], rtol=2 * RTOL, atol=2 * RTOL)
 
 
 @pytest.mark.parametrize("name, solver", cases(SURFACES, fast={("torus", "closed")}))

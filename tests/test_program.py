@@ -155,3 +155,44 @@ def test_rays_padded_to_whole_work_groups_give_each_rays_answer(count, device):
                       for i in range(min(count, 8))])
     assert together.shape == (count,)
     assert np.array_equal(together[:len(alone)], alone)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_a_program_that_forbids_contraction_rounds_each_operation(context, precision):
+    """a * b + c with a = 1 + 2^-p, b = 1 - 2^-p, c = -1, so a b = 1 - 2^-2p: rounded apart, a b is 1
+    and the sum 0; fused, the sum is -2^-2p. With ``contract=False`` every device must give 0 (by
+    default the compiler chooses: PoCL fuses); the lanes of a packet too."""
+    import pyopencl as cl
+
+    from algcl.program import device_has_double
+
+    if precision == "double" and not device_has_double(context):
+        pytest.skip("no double precision")
+    p = 27 if precision == "double" else 13  # 1 - 2^-2p lies between the precision's numbers
+    entry = """
+__kernel void fused(__global const real *abc, __global real *out)
+{
+    const realW a = abc[0], b = abc[1], c = abc[2];
+    const realW s = a * b + c;
+    out[0] = LANE(s, 0);
+    out[1] = LANE(s, LANES - 1);
+}
+"""
+    dtype = np.float64 if precision == "double" else np.float32
+    abc = np.array([1 + 2.0**-p, 1 - 2.0**-p, -1.0], dtype=dtype)
+    got = {}
+    for contract in (True, False):
+        program = Program(precision, 4, solver=None, platform=programs.platform_of(context),
+                          entry=entry, contract=contract)
+        assert ("FP_CONTRACT OFF" in program.text) is (not contract)
+        built = programs.build(context, program)
+        queue = cl.CommandQueue(context)
+        buf = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=abc)
+        out = np.full(2, np.nan, dtype=dtype)
+        out_buf = cl.Buffer(context, cl.mem_flags.WRITE_ONLY, out.nbytes)
+        cl.Kernel(built, "fused")(queue, (1,), None, buf, out_buf)
+        cl.enqueue_copy(queue, out, out_buf)
+        queue.finish()
+        got[contract] = out.tolist()
+    assert got[False] == [0.0, 0.0], got
+    assert all(v in (0.0, -(2.0**(-2 * p))) for v in got[True]), got  # fused or not, nothing else
