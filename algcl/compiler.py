@@ -61,6 +61,7 @@ from .limits import (
     MAX_SYMBOLS,
     MAX_TERMS,
     MAX_TREE_WORK,
+    MAX_WRITTEN_DEGREE,
 )
 from .parse import CONSTANTS, Binary, Call, Name, Node, Num, Step, SurfaceSource, Unary, constant_value, run
 from .progress import stage
@@ -99,8 +100,9 @@ class CompiledSurface:
     # counts in each form: "expanded" (before/after CSE), "tree" (before/after sharing equal subtrees;
     # only where the tree form applies).
     counts: dict[str, dict[str, int]]
-    # P(x) exactly: (exponents of coordinates, parameters, scalars; numerator; denominator)
-    terms: list[tuple[list[int], int, int]]
+    # P(x) exactly: (exponents of coordinates, parameters, scalars; numerator; denominator); None
+    # where expanding P passes algcl's limits (a high power of a factor: part_terms hold the factors)
+    terms: list[tuple[list[int], int, int]] | None
     part_terms: list[list[tuple[list[int], int, int]]]  # each factor's, likewise
     scalars: dict[str, str]  # scalar symbol (c0, c1, ...) -> its C definition
     # Each scalar: a float constant, or the terms of a divisor over (parameters, earlier scalars).
@@ -121,6 +123,9 @@ class CompiledSurface:
         >>> compile_surface(parse_source("x^2 + y^2 + z^2 - 1/4")).exact_polynomial()[(0, 0, 0)]
         Fraction(-1, 4)
         """
+        if part is None and self.terms is None:
+            raise AlgclError("P expanded would pass algcl's limits on terms and work; its irreducible "
+                             f"factors are there: exact_polynomial(part=k), k < {len(self.part_degrees)}")
         values = [Fraction(float(v)) for v in params]
         if len(values) != len(self.params):
             raise ValueError(f"need {len(self.params)} parameter values, got {len(values)}")
@@ -190,18 +195,20 @@ class _Evaluator:
             if facts.big_power(node):
                 return self.scalars[facts.key(node)]
             base = yield self._value(node.left)
-            if self.coordinate_degree(base) * e > MAX_DEGREE or e > 4 * MAX_DEGREE:
+            if self.coordinate_degree(base) * e > MAX_WRITTEN_DEGREE or e > 4 * MAX_DEGREE:
                 raise self.source.error(
-                    f"the power ^{e} gives a degree above algcl's limit of {MAX_DEGREE} (the solvers' "
-                    "limit)", node.right)
+                    f"the power ^{e} gives a degree above algcl's limit of {MAX_WRITTEN_DEGREE} for the "
+                    f"equation as written (its irreducible factors: {MAX_DEGREE})", node.right)
             result = self.ring(1)
             for _ in range(e):
                 result = self.product(result, base, node)
             return result
         a = yield self._value(node.left)
         b = yield self._value(node.right)
-        if self.coordinate_degree(a) + self.coordinate_degree(b) > MAX_DEGREE:
-            raise self.source.error(f"the product has a degree above algcl's limit of {MAX_DEGREE}", node)
+        if self.coordinate_degree(a) + self.coordinate_degree(b) > MAX_WRITTEN_DEGREE:
+            raise self.source.error(f"the product has a degree above algcl's limit of {MAX_WRITTEN_DEGREE} "
+                                    f"for the equation as written (its irreducible factors: {MAX_DEGREE})",
+                                    node)
         return self.product(a, b, node)
 
     def _sum(self, node: Node) -> Step[PolyElement]:
@@ -327,8 +334,8 @@ def _compile(source: SurfaceSource, facts: Facts, coefficients: str) -> Compiled
     names = _Symbols(len(source.variables), [f"p{j}" for j in range(len(source.params))],
                      [f"c{i}" for i in range(len(scalars))])
     with stage(f"{name}: expanding the equation"):
-        P = _exact_polynomial(source, facts, scalars, names)
-    factors = _irreducible_factors(P, source, names.n)
+        P, parts, degree = _exact_polynomial(source, facts, scalars, names)
+    factors = _factors_of_product(_multiplicands(source.equation, facts)[0], parts, source, names.n)
     scalar_c, scalar_values, constant, reciprocals = _scalar_definitions(source, facts, scalars, names)
     prologue = "\n".join([f"    const realW {p} = prm[{j}];" for j, p in enumerate(names.params)]
                          + [f"    const realW {s} = {c};" for s, c in scalar_c.items()])
@@ -337,7 +344,7 @@ def _compile(source: SurfaceSource, facts: Facts, coefficients: str) -> Compiled
     counts = {part: {"before": 0, "after": 0} for part in ("coefficients", "expanded", "gradient")}
     # The tree form computes P itself, so it serves a factor only where that factor is all of P but a
     # rational constant; a factored P keeps the expanded form for every factor.
-    tree_scale = _tree_scale(P, factors, names.n)
+    tree_scale = _tree_scale(P, factors, names.n) if P is not None else None
     code, part_degrees, forms = [], [], []
     for k, (f, multiplicity) in enumerate(factors):
         part = f"{name}: factor {k + 1} of {len(factors)}" if len(factors) > 1 else name
@@ -382,9 +389,10 @@ def _compile(source: SurfaceSource, facts: Facts, coefficients: str) -> Compiled
         code.append(_factor_functions(k, len(a) - 1, multiplicity, how, prologue, names.n, coeff_code,
                                       grad_code))
     return CompiledSurface(
-        variables=source.variables, params=tuple(source.params), degree=_coordinate_degree(P, names.n),
+        variables=source.variables, params=tuple(source.params), degree=degree,
         part_degrees=part_degrees, multiplicities=[e for _, e in factors], code="\n".join(code),
-        counts=counts, terms=_terms(P), part_terms=[_terms(f) for f, _ in factors], scalars=scalar_c,
+        counts=counts, terms=_terms(P) if P is not None else None,
+        part_terms=[_terms(f) for f, _ in factors], scalars=scalar_c,
         scalar_values=scalar_values, coefficients=coefficients, coefficient_forms=forms)
 
 
@@ -401,11 +409,14 @@ def _check_symbols(source: SurfaceSource, scalars: dict) -> None:
 
 
 def _check_expansion(source: SurfaceSource, facts: Facts, scalars: dict) -> None:
-    """Refuse, before any work, an equation whose expansion could take more than MAX_EXPANSION_WORK
-    products of two terms: a bound from the tree alone (`_expansion_bound`), named at the product
-    or power that contributes most."""
+    """Refuse, before any work, an equation whose subtrees to expand (`_multiplicands`: the
+    products and powers it is written as are factored apart, never expanded to be factored) could
+    take more than MAX_EXPANSION_WORK products of two terms: a bound from the tree alone
+    (`_expansion_bound`), named at the product or power that contributes most."""
     work: list[tuple[int, Node]] = []
-    run(_expansion_bound(source.equation, source, facts, {k: i for i, k in enumerate(scalars)}, work))
+    index = {k: i for i, k in enumerate(scalars)}
+    for node, _ in _multiplicands(source.equation, facts)[1]:
+        run(_expansion_bound(node, source, facts, index, work))
     total = sum(w for w, _ in work)
     if total > MAX_EXPANSION_WORK:
         biggest = max(work, key=lambda wn: wn[0])[1]
@@ -472,21 +483,94 @@ def _expansion_bound(node: Node, source: SurfaceSource, facts: Facts, scalar_ind
     return min(left[0] * right[0], _monomials(degree, bits.bit_count()), _HUGE), degree, bits
 
 
-def _exact_polynomial(source: SurfaceSource, facts: Facts, scalars: dict, names: _Symbols) -> PolyElement:
-    """P: the equation's tree evaluated exactly, over the coordinates, parameters and scalars;
-    refused where it is constant."""
+def _multiplicands(equation: Node, facts: Facts) -> tuple[int, list[tuple[Node, int]]]:
+    """The equation as a sign times a product of subtrees to powers, from its written structure
+    alone: the operands of its products, the bases of its whole powers (their exponents multiplied
+    in), signs, and a right side of 0 set aside. -(x^2 + y^2 - 1)^3 (x - z) = 0 gives -1 and
+    (x^2 + y^2 - 1, 3), (x - z, 1)."""
+    sign, out, stack = 1, [], [(equation, 1)]
+    while stack:
+        node, e = stack.pop()
+        if isinstance(node, Unary):
+            sign *= -1 if node.op == "-" and e % 2 else 1
+            stack.append((node.arg, e))
+        elif isinstance(node, Binary) and node.op == "-" and facts.kind(node.right) == "rational" \
+                and facts.rational(node.right) == 0:
+            stack.append((node.left, e))
+        elif isinstance(node, Binary) and node.op == "*":
+            stack += [(node.right, e), (node.left, e)]
+        elif isinstance(node, Binary) and node.op == "^" and facts.is_integer(node.right) \
+                and 1 <= facts.rational(node.right) <= 4 * MAX_DEGREE and not facts.big_power(node):
+            stack.append((node.left, e * int(facts.rational(node.right))))
+        else:
+            out.append((node, e))
+    return sign, out
+
+
+def _exact_polynomial(source: SurfaceSource, facts: Facts, scalars: dict,
+                      names: _Symbols) -> tuple[PolyElement | None, list[tuple[Node, int, PolyElement]], int]:
+    """P: the equation evaluated exactly, over the coordinates, parameters and scalars, where its
+    expansion is within MAX_EXPANSION_WORK and MAX_TERMS (else None: a high power of a factor is
+    drawn from the factor alone); the product it is written as (`_multiplicands`), each subtree
+    evaluated; and P's degree. Refused where P is constant."""
     n, params = names.n, list(source.params)
     Rx, *xgens = ring(list(source.variables) + names.params + names.scalars, sympy.QQ)
     xs, xps, xcs = xgens[:n], xgens[n:n + len(params)], xgens[n + len(params):]
     plain = _Evaluator(source, facts, dict(zip(source.variables, xs)) | dict(zip(params, xps)),
                        dict(zip(scalars, xcs)), Rx, lambda p: _coordinate_degree(p, n))
-    P = plain.value(source.equation)
-    if P == 0:
+    sign, written = _multiplicands(source.equation, facts)
+    parts = [(node, e, plain.value(node)) for node, e in written]
+    degree = sum(e * _coordinate_degree(f, n) for _, e, f in parts)
+    if any(f == 0 for _, _, f in parts):
         raise source.error("the equation is 0 = 0 everywhere: it defines no surface", start(source.equation))
-    if _coordinate_degree(P, n) < 1:
+    if degree < 1:
         raise source.error("the equation does not depend on the coordinates: it defines no surface",
                            start(source.equation))
-    return P
+    if degree > MAX_WRITTEN_DEGREE:
+        raise source.error(f"the equation has a degree above algcl's limit of {MAX_WRITTEN_DEGREE} as "
+                           f"written (its irreducible factors: {MAX_DEGREE})", start(source.equation))
+    P, work = Rx(sign), 0
+    for _, e, f in parts:
+        for _ in range(e):
+            work += len(P) * len(f)
+            if work > MAX_EXPANSION_WORK or len(P) * len(f) > 50 * MAX_TERMS:
+                return None, parts, degree
+            P = P * f
+            if len(P) > MAX_TERMS:
+                return None, parts, degree
+    return P, parts, degree
+
+
+def _factors_of_product(sign: int, parts: list[tuple[Node, int, PolyElement]], source: SurfaceSource,
+                        n: int) -> list[tuple[PolyElement, int]]:
+    """The irreducible factors, with their powers, of P = sign x the product of *parts* (subtrees
+    to powers: `_multiplicands`), as `_irreducible_factors` gives them: each subtree factored on
+    its own (its power multiplies the factors'), so that a power is never expanded to be factored.
+    Every factor must be within MAX_DEGREE: refused at the subtree holding one that is not."""
+    if len(parts) == 1 and parts[0][1] == 1:
+        found = _irreducible_factors(sign * parts[0][2], source, n)
+        where = [parts[0][0]] * len(found)
+    else:
+        merged: dict[tuple, list] = {}
+        for node, e, f in parts:
+            if _coordinate_degree(f, n) < 1:
+                continue
+            for g, m in _irreducible_factors(f, source, n):
+                g = g if g.LC > 0 else -g
+                entry = merged.setdefault(tuple(sorted(g.terms())), [g, 0, node])
+                entry[1] += m * e
+        for _, e, f in parts:  # each part is c prod g^m with g's leading coefficient positive
+            sign *= -1 if f.LC < 0 and e % 2 else 1
+        found = sorted(((sign * g, m) for g, m, _ in merged.values()),
+                       key=lambda fe: (_coordinate_degree(fe[0], n), str(fe[0])))
+        nodes = {tuple(sorted((sign * g).terms())): node for g, _, node in merged.values()}
+        where = [nodes[tuple(sorted(f.terms()))] for f, _ in found]
+    for (f, _), node in zip(found, where):
+        degree = _coordinate_degree(f, n)
+        if degree > MAX_DEGREE:
+            raise source.error(f"an irreducible factor of the equation has a degree above algcl's limit of "
+                               f"{MAX_DEGREE}: {degree} (the solvers' limit)", start(node))
+    return found
 
 
 def _irreducible_factors(P: PolyElement, source: SurfaceSource, n: int) -> list[tuple[PolyElement, int]]:

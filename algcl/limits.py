@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import os
 
-# The root finders' highest degree: a factor of P may not pass it, nor may any power or product on
-# the way to P.
+# The root finders' highest degree: no irreducible factor of P the compiler finds may pass it.
 MAX_DEGREE = 40
+# The degree of P as written, and of every power and product on the way to it: (x^2 + y^2 + z^2 - 1)^13
+# is P of degree 26, drawn as the sphere it is; a factor of degree 41 is refused after factoring.
+MAX_WRITTEN_DEGREE = 4 * MAX_DEGREE
 # Bits of an exact constant such as 3^96: far beyond double precision already.
 MAX_NUMBER_BITS = 4096
 # Terms of the expanded P and of every polynomial on the way to it (a degree-24 surface in 3

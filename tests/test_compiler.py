@@ -12,6 +12,7 @@ import pytest
 import algcl
 from algcl.compiler import compile_surface
 from algcl.errors import AlgclError, EqError
+from algcl.limits import MAX_WRITTEN_DEGREE
 from algcl.parse import parse_source
 from algcl.program import built_programs
 from algcl.scene import Scene
@@ -114,7 +115,9 @@ def test_square_of_a_sum_expands_exactly():
     ("sqrt(x) + y", 1, "not a polynomial operation"),
     ("x^2 + q", 7, "unknown name 'q'"),
     ("(x + y + z)^1000000", 13, "degree above"),
-    ("(x^5)^9 * x", 7, "degree above"),
+    ("(x^5)^9 * x^200", 13, "degree above"),
+    ("(x^41 + y) * z", 2, "degree above"),
+    ("z^2 - x^41 - y", 1, "degree above"),
     ("x - x", 1, "defines no surface"),
     ("1 = 2", 1, "does not depend on the coordinates"),
     ("x / (1 - 1)", 3, "division by zero"),
@@ -153,13 +156,41 @@ def test_square_free_factors_are_drawn_separately():
     assert img.hits[16, 16] and np.isfinite(img.normal).all()
 
 
+@pytest.mark.parametrize("power", [13, 20, 40, 80])
+def test_the_degree_limit_applies_to_the_factors_not_to_the_powers_written(power):
+    """A power of a sphere, alone or times a plane to another power, is drawn as the sphere and the
+    plane at any written degree up to 4 x MAX_DEGREE: factored from the written product, never
+    expanded to be factored (the 80th power is not expanded at all). The same rays meet the same
+    points. The product keeps to the written limit: its powers are at most a third of it."""
+    sphere = algcl.parse(f"(x^2 + y^2 + z^2 - 1)^{power}")
+    assert (sphere.surface.part_degrees, sphere.surface.multiplicities) == ([2], [power])
+    assert sphere.surface.degree == 2 * power
+    e = min(power, MAX_WRITTEN_DEGREE // 3)
+    both = algcl.parse(f"-(x^2 + y^2 + z^2 - 1)^{e} * (z - 1/2)^{e} * 7 = 0")
+    assert (both.surface.part_degrees, both.surface.multiplicities) == ([1, 2], [e, e])
+    o = [[0, 0, -5], [0, 0, 5], [3, 0, 0.75], [0.5, 0, 0], [0, 3, 5]]
+    d = [[0, 0, 1], [0, 0, -1], [-1, 0, 0], [1, 0, 0], [0, 0, -1]]
+    np.testing.assert_allclose(sphere.intersect(o, d), [4, 4, 3 - 0.4375**0.5, 0.5, np.inf])
+    np.testing.assert_allclose(both.intersect(o, d), [4, 4, 3 - 0.4375**0.5, 0.5, 4.5])
+    img = both.render(24, 24, eye=(0, -4, 0))
+    assert img.hits.any() and np.isfinite(img.normal[img.hits]).all()
+
+
+def test_factors_found_in_several_places_of_the_product_are_one():
+    """(x - y)(y - x) z^2 is -(x - y)^2 z^2: two factors, each twice; and x^50 - y^50, one subtree of
+    degree 50, factors into pieces of degree 1 to 20 that are all drawn."""
+    s = compile_surface(parse_source("(x - y) * (y - x) * z^2"))
+    assert (s.part_degrees, s.multiplicities) == ([1, 1], [2, 2])
+    assert sorted(compile_surface(parse_source("x^50 - y^50")).part_degrees) == [1, 1, 4, 4, 20, 20]
+
+
 def test_expansion_is_bounded_before_the_work():
-    """The tree alone bounds the expansion's work: (9 terms)^24 in 8 coordinates is refused at once,
-    at its power, naming the work."""
+    """The tree alone bounds the expansion's work: (9 terms)^24 - 1 in 8 coordinates is refused at
+    once, at its power, naming the work."""
     start = time.perf_counter()
     with pytest.raises(EqError, match="could take up to 252439200 products of two terms, above algcl's "
                                       "limit of 10000000") as info:
-        compile_surface(parse_source("vars a b c d k f g h\n(a + b + c + d + k + f + g + h + 1)^24"))
+        compile_surface(parse_source("vars a b c d k f g h\n(a + b + c + d + k + f + g + h + 1)^24 - 1"))
     assert (info.value.line, info.value.col) == (2, 36)
     assert time.perf_counter() - start < 5
 
