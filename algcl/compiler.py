@@ -42,14 +42,10 @@ import math
 import random
 from dataclasses import dataclass
 from fractions import Fraction
-
-import sympy
-from sympy.polys.factortools import dup_factor_list
-from sympy.polys.rings import PolyElement, ring
+from typing import TYPE_CHECKING
 
 from . import cache, limits
 from .classify import Facts, start
-from .cprint import CPrinter, c_block, operation_count, ring_expr
 from .errors import AlgclError
 from .limits import (
     MAX_CSE_OPERATIONS,
@@ -64,7 +60,13 @@ from .limits import (
 )
 from .parse import CONSTANTS, Binary, Call, Name, Node, Num, Step, SurfaceSource, Unary, constant_value, run
 from .progress import stage
-from .tree_code import TreeCode
+
+# SymPy (and algcl.cprint and algcl.tree_code, which print with it) is imported by the functions
+# that compile: a surface that comes from the cache (`compile_surface`) needs none of it, and
+# importing SymPy is most of `import algcl`'s time (docs/performance.md).
+if TYPE_CHECKING:
+    import sympy
+    from sympy.polys.rings import PolyElement
 
 __all__ = ["COEFFICIENT_FORMS", "MAX_DEGREE", "MAX_NUMBER_BITS", "MAX_TERMS", "TREE_MARGIN", "TREE_OP_WEIGHT",
            "CompiledSurface", "compile_surface", "operation_count"]
@@ -154,6 +156,8 @@ class _Evaluator:
         return run(self._value(node))
 
     def _value(self, node: Node) -> Step[PolyElement]:
+        import sympy
+
         R, facts = self.ring, self.facts
         if isinstance(node, Num):
             return R(sympy.Rational(node.value.numerator, node.value.denominator))
@@ -262,6 +266,20 @@ def _evaluate_terms(terms, values: list[Fraction]) -> Fraction:
 
 
 
+def operation_count(exprs) -> int:
+    """Additions and multiplications needed to evaluate the SymPy expressions *exprs* as written
+    (`algcl.cprint.operation_count`; x^k costs k-1).
+
+    >>> import sympy
+    >>> x, y = sympy.symbols("x y")
+    >>> operation_count([x**2 + x*y])
+    3
+    """
+    from .cprint import operation_count as count
+
+    return count(exprs)
+
+
 def _structure_key(source: SurfaceSource, facts: Facts, coefficients: str) -> str:
     # The limits are in the key: they decide what is exact (a number to a power up to 4 x MAX_DEGREE)
     # and what is refused, so a cached surface stands for one set of them.
@@ -319,6 +337,12 @@ class _Symbols:
 
 
 def _compile(source: SurfaceSource, facts: Facts, coefficients: str) -> CompiledSurface:
+    import sympy
+    from sympy.polys.rings import ring
+
+    from .cprint import c_block, ring_expr
+    from .tree_code import TreeCode
+
     name = source.filename
     with stage(f"{name}: finding the constants and bounding the work"):
         scalars = facts.scalar_subtrees()
@@ -475,6 +499,9 @@ def _expansion_bound(node: Node, source: SurfaceSource, facts: Facts, scalar_ind
 def _exact_polynomial(source: SurfaceSource, facts: Facts, scalars: dict, names: _Symbols) -> PolyElement:
     """P: the equation's tree evaluated exactly, over the coordinates, parameters and scalars;
     refused where it is constant."""
+    import sympy
+    from sympy.polys.rings import ring
+
     n, params = names.n, list(source.params)
     Rx, *xgens = ring(list(source.variables) + names.params + names.scalars, sympy.QQ)
     xs, xps, xcs = xgens[:n], xgens[n:n + len(params)], xgens[n + len(params):]
@@ -533,6 +560,9 @@ def _factor_count(P: PolyElement, n: int) -> tuple[int, bool]:
     coordinates) gives one of this univariate image of the same degree, so the image's factors
     bound P's, and an irreducible square-free image of full degree proves P irreducible and
     square-free. Seeded: the same P always gets the same lines."""
+    import sympy
+    from sympy.polys.factortools import dup_factor_list
+
     degree = _coordinate_degree(P, n)
     if not _primitive_in_coordinates(P, n):  # a factor in the parameters alone: no bound from a line
         return max(sum(m) for m in P.monoms()), False
@@ -633,6 +663,11 @@ def _scalar_definitions(source: SurfaceSource, facts: Facts, scalars: dict, name
     """Each scalar's C definition (constants by value, reciprocals from the divisor's polynomial in
     the parameters) and value; a function giving the exact value of a subtree without coordinates
     (as SymPy, over p_j and c_i); and the reciprocals' symbols by the structure key of x / divisor."""
+    import sympy
+    from sympy.polys.rings import ring
+
+    from .cprint import CPrinter, ring_expr
+
     Rs, *sgens = ring(names.params + names.scalars, sympy.QQ)
     params = list(source.params)
     sp = _Evaluator(source, facts, dict(zip(params, sgens[:len(params)])),
@@ -795,6 +830,8 @@ def _terms(p: PolyElement) -> list[tuple[list[int], int, int]]:
 def _tree_scale(P: PolyElement, factors: list, n: int) -> sympy.Rational | None:
     """r such that r P is the only factor the kernel solves, if P is one irreducible square-free
     factor times a rational constant; else None (the tree form does not apply)."""
+    import sympy
+
     if len(factors) != 1 or factors[0][1] != 1:
         return None
     content, remainder = divmod(P, factors[0][0])
