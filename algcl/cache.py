@@ -1,18 +1,28 @@
 """A small cache of generated artefacts, keyed by content hash (the key includes the compiler's
 version and its options, such as the coefficient form: see ``compiler._structure_key``).
 
-Compiled binaries are left to PoCL's own kernel cache; this one keeps what is slow to make in Python:
-the compiled surface. ``ALGCL_NO_CACHE=1`` switches it off; ``ALGCL_CACHE_DIR`` moves it. A corrupt or
-read-only cache never breaks a run: the entry is rebuilt, or the run goes on uncached.
+Two kinds of entry: JSON (`load`, `store`: the compiled surface, the device probes) and bytes
+(`load_bytes`, `store_bytes`: the OpenCL program binaries `algcl.program.build` keeps, in the
+folder ``binaries`` of the cache). ``ALGCL_NO_CACHE=1`` switches both off; ``ALGCL_CACHE_DIR``
+moves them. A corrupt or read-only cache never breaks a run: the entry is rebuilt, or the run goes
+on uncached. A bytes entry carries the SHA-256 of its contents, so a truncated or altered file is
+found and dropped before anything reads it as a binary; and a caller tries an entry inside
+`trying_bytes`, so an entry that crashed the process trying it (an OpenCL driver may crash on a
+binary it made itself) is dropped by the next `load_bytes` instead of crashing every later run.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+
+BINARIES = "binaries"  # the folder of the bytes entries, inside `directory()`
+_DIGEST = 32  # bytes of SHA-256 ahead of a bytes entry's contents
 
 
 def directory() -> Path:
@@ -22,13 +32,15 @@ def directory() -> Path:
     return Path(root)
 
 
-def _enabled() -> bool:
+def enabled() -> bool:
+    """Whether caching is on (``ALGCL_NO_CACHE`` unset, empty or 0)."""
     return os.environ.get("ALGCL_NO_CACHE", "") in ("", "0")
+
 
 
 def load(kind: str, key: str) -> dict | None:
     """The cached JSON entry, or None when absent, unreadable or caching is off."""
-    if not _enabled():
+    if not enabled():
         return None
     try:
         return json.loads((directory() / f"{kind}-{key}.json").read_text())
@@ -39,16 +51,106 @@ def load(kind: str, key: str) -> dict | None:
 def store(kind: str, key: str, value: dict) -> None:
     """Write an entry atomically (readers never see half of one); failures are ignored, and an
     interrupted write (Ctrl-C) leaves no temporary file behind."""
-    if not _enabled():
-        return
+    if enabled():
+        _write(directory(), f"{kind}-{key}.json", json.dumps(value).encode())
+
+
+def bytes_path(kind: str, key: str) -> Path:
+    """The file a bytes entry lives in."""
+    return directory() / BINARIES / f"{kind}-{key}.bin"
+
+
+def load_bytes(kind: str, key: str) -> bytes | None:
+    """The cached bytes entry, or None when absent, unreadable, not what was stored (its checksum
+    differs: the file is then removed) or caching is off."""
+    if not enabled():
+        return None
+    if _crashed(kind, key):
+        discard_bytes(kind, key)
+        return None
+    path = bytes_path(kind, key)
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None
+    digest, contents = data[:_DIGEST], data[_DIGEST:]
+    if len(digest) < _DIGEST or hashlib.sha256(contents).digest() != digest:
+        discard_bytes(kind, key)
+        return None
+    return contents
+
+
+def store_bytes(kind: str, key: str, contents: bytes) -> None:
+    """Write a bytes entry atomically, with its checksum; failures are ignored, as in `store`."""
+    if enabled():
+        _write(directory() / BINARIES, bytes_path(kind, key).name,
+               hashlib.sha256(contents).digest() + contents)
+
+
+def discard_bytes(kind: str, key: str) -> None:
+    """Remove a bytes entry (one that turned out unusable) and its trial marks; a missing one is no
+    error."""
+    path = bytes_path(kind, key)
+    for mark in [path, *_trials(path)]:
+        with contextlib.suppress(OSError):
+            mark.unlink()
+
+
+@contextlib.contextmanager
+def trying_bytes(kind: str, key: str) -> Iterator[None]:
+    """Mark the entry as being tried by this process for the time of the block: a mark left behind
+    (the process died in the block) makes the next `load_bytes` of the entry drop it."""
+    mark = bytes_path(kind, key).with_name(f"{bytes_path(kind, key).name}.trial-{os.getpid()}")
+    try:
+        mark.touch()
+    except OSError:
+        mark = None
+    try:
+        yield
+    finally:
+        if mark is not None:
+            with contextlib.suppress(OSError):
+                mark.unlink()
+
+
+def _trials(path: Path) -> list[Path]:
+    try:
+        return list(path.parent.glob(f"{path.name}.trial-*"))
+    except OSError:
+        return []
+
+
+def _crashed(kind: str, key: str) -> bool:
+    """Whether a process that tried the entry died before its trial ended (a mark whose process
+    is gone; a live process's mark is a trial under way)."""
+    for mark in _trials(bytes_path(kind, key)):
+        pid = mark.name.rpartition("-")[2]
+        if not pid.isdigit() or not _alive(int(pid)):
+            return True
+    return False
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return False  # this process is not in a trial when it loads
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # someone else's process: it exists
+        return True
+    return True
+
+
+def _write(folder: Path, name: str, data: bytes) -> None:
+    """*data* into folder/name through a temporary file in the same folder and a rename."""
     tmp = None
     try:
-        folder = directory()
         folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{kind}-", suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(value, f)
-        os.replace(tmp, folder / f"{kind}-{key}.json")
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}-", suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, folder / name)
         tmp = None
     except OSError:
         pass

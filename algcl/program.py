@@ -520,24 +520,108 @@ def built_programs() -> int:
 def build(context, program: Program):
     """The built *program* on *context* (kept per context and content hash); a failed build saves
     the source and says where. The compiler's warnings are shown only when
-    `compiler_output_wanted`."""
+    `compiler_output_wanted`.
+
+    A one-device context's build is kept on disk too (`binary_key`, in algcl's cache: see
+    `algcl.cache`), so a later process loads the binary instead of building the source; a binary
+    that does not load is dropped and the source built instead."""
     import pyopencl as cl
 
     key = (id(context), program.key())
     if key not in _built:
-        try:
-            with warnings.catch_warnings():
-                if not compiler_output_wanted():
-                    warnings.simplefilter("ignore", cl.CompilerWarning)
-                built = cl.Program(context, program.text).build(options=program.build_options())
-        except cl.Error as exc:
-            fd, path = tempfile.mkstemp(prefix="algcl-failed-", suffix=".cl")
-            with os.fdopen(fd, "w") as f:
-                f.write(program.text)
-            raise AlgclError(f"the OpenCL build failed; the source is saved at {path}\n{exc}") from None
+        options = program.build_options()
+        with warnings.catch_warnings():
+            if not compiler_output_wanted():
+                warnings.simplefilter("ignore", cl.CompilerWarning)
+            built = _from_binary(context, program, options)
+            if built is None:
+                built = _from_source(context, program, options)
+                _store_binary(context, program, options, built)
         _built[key] = (context, built)  # the context is held so that its id is not reused
         _group_items[id(built)] = program.group_items()
     return _built[key][1]
+
+
+_build_counts = {"source": 0, "binary": 0, "binary_failed": 0}
+
+
+def build_counts() -> dict[str, int]:
+    """How this process's `build` calls got their programs: "source" (built from the text),
+    "binary" (loaded from algcl's binary cache) and "binary_failed" (a cached binary that the
+    device refused, the source built instead). A program found in memory counts in none.
+
+    >>> sorted(build_counts())
+    ['binary', 'binary_failed', 'source']
+    """
+    return dict(_build_counts)
+
+
+def binary_key(context, program: Program, options: list[str]) -> str | None:
+    """What a built program's binary is kept under: a hash of the program's content hash, the build
+    options, the device's name, its driver and OpenCL versions, its platform's name and version, and
+    algcl's version; None for a context of more than one device (not kept)."""
+    if len(context.devices) != 1:
+        return None
+    from .version import __version__
+
+    device = context.devices[0]
+    fields = [program.key(), *options, device.name, device.driver_version, device.version,
+              device.platform.name, device.platform.version, f"algcl {__version__}"]
+    return hashlib.sha256("\0".join(f.strip() for f in fields).encode()).hexdigest()
+
+
+def _from_source(context, program: Program, options: list[str]):
+    """The program built from its text; a failed build saves the text and says where."""
+    import pyopencl as cl
+
+    try:
+        built = cl.Program(context, program.text).build(options=options)
+    except cl.Error as exc:
+        fd, path = tempfile.mkstemp(prefix="algcl-failed-", suffix=".cl")
+        with os.fdopen(fd, "w") as f:
+            f.write(program.text)
+        raise AlgclError(f"the OpenCL build failed; the source is saved at {path}\n{exc}") from None
+    _build_counts["source"] += 1
+    return built
+
+
+def _from_binary(context, program: Program, options: list[str]):
+    """The program built from its cached binary, or None where there is none or it does not load
+    (the entry is then removed)."""
+    import pyopencl as cl
+
+    from . import cache
+
+    key = binary_key(context, program, options)
+    binary = None if key is None else cache.load_bytes("program", key)
+    if binary is None:
+        return None
+    try:
+        with cache.trying_bytes("program", key):
+            built = cl.Program(context, context.devices, [binary]).build(options=options)
+    except cl.Error:
+        cache.discard_bytes("program", key)
+        _build_counts["binary_failed"] += 1
+        return None
+    _build_counts["binary"] += 1
+    return built
+
+
+def _store_binary(context, program: Program, options: list[str], built) -> None:
+    """Keep a source build's binary in algcl's cache (nothing where the device gives none)."""
+    import pyopencl as cl
+
+    from . import cache
+
+    key = binary_key(context, program, options)
+    if key is None or not cache.enabled():
+        return
+    try:
+        binaries = built.get_info(cl.program_info.BINARIES)
+    except cl.Error:
+        return
+    if len(binaries) == 1 and binaries[0]:
+        cache.store_bytes("program", key, bytes(binaries[0]))
 
 
 def group_items(built, name: str) -> int:

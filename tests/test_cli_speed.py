@@ -1,0 +1,147 @@
+"""The warm `algcl render` process: a surface from algcl's cache needs no SymPy, and a program built
+once is loaded from algcl's binary cache by later processes (`algcl.program.build`), a damaged or
+refused binary falling back to a source build."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from algcl import cache
+
+# A child process: renders steiner small, saves it, prints what it imported and how it built.
+RENDER = """
+import json, sys
+import algcl
+from algcl.program import build_counts
+scene = algcl.load("steiner")
+image = scene.render(24, 24)
+image.save("steiner.png")
+print(json.dumps({"sympy": "sympy" in sys.modules, "counts": build_counts(),
+                  "hits": float(image.hits.mean())}))
+"""
+
+
+def _child(code: str, cwd, cache_dir, **env) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "ALGCL_CACHE_DIR": str(cache_dir), **env})
+
+
+def _render(cwd, cache_dir, **env) -> dict:
+    r = _child(RENDER, cwd, cache_dir, **env)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.splitlines()[-1])
+
+
+def _binaries(cache_dir) -> list:
+    folder = cache_dir / cache.BINARIES
+    return sorted(folder.glob("program-*.bin")) if folder.is_dir() else []
+
+
+def test_import_algcl_leaves_sympy_out(tmp_path):
+    r = _child("import sys, algcl; assert 'sympy' not in sys.modules, 'import algcl imported sympy'",
+               tmp_path, tmp_path / "cache")
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_cached_surface_renders_and_saves_without_sympy(tmp_path):
+    first = _render(tmp_path, tmp_path / "cache")
+    assert first["sympy"]  # compiling the surface needs it: the check below can see it
+    second = _render(tmp_path, tmp_path / "cache")
+    assert not second["sympy"]
+    assert second["hits"] == first["hits"]
+
+
+def test_the_command_line_renders_a_cached_surface_without_sympy(tmp_path):
+    _render(tmp_path, tmp_path / "cache")
+    code = ("import sys\nfrom algcl.cli import main\n"
+            "assert main(['render', 'steiner', '--size', '24x24', '-o', 'cli.png', '--quiet']) == 0\n"
+            "assert 'sympy' not in sys.modules, 'the render imported sympy'\n")
+    r = _child(code, tmp_path, tmp_path / "cache")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "cli.png").is_file()
+
+
+def test_a_second_process_loads_the_program_binary(tmp_path):
+    first = _render(tmp_path, tmp_path / "cache")
+    assert first["counts"]["source"] >= 1 and first["counts"]["binary"] == 0
+    assert _binaries(tmp_path / "cache")
+    second = _render(tmp_path, tmp_path / "cache")
+    assert second["counts"] == {"source": 0, "binary": second["counts"]["binary"], "binary_failed": 0}
+    assert second["counts"]["binary"] >= 1
+    assert second["hits"] == first["hits"]
+
+
+def test_a_damaged_binary_is_dropped_and_the_source_built(tmp_path):
+    first = _render(tmp_path, tmp_path / "cache")
+    for path in _binaries(tmp_path / "cache"):
+        data = bytearray(path.read_bytes())
+        data[len(data) // 2] ^= 0xFF
+        path.write_bytes(bytes(data))
+    again = _render(tmp_path, tmp_path / "cache")
+    assert again["counts"]["binary"] == 0 and again["counts"]["source"] >= 1
+    assert again["hits"] == first["hits"]
+    assert _render(tmp_path, tmp_path / "cache")["counts"]["source"] == 0  # stored again
+
+
+def test_a_binary_the_device_refuses_falls_back_to_the_source(tmp_path):
+    first = _render(tmp_path, tmp_path / "cache")
+    junk = b"not an OpenCL binary " * 64
+    for path in _binaries(tmp_path / "cache"):
+        path.write_bytes(hashlib.sha256(junk).digest() + junk)  # a sound entry of a useless binary
+    again = _render(tmp_path, tmp_path / "cache")
+    assert again["counts"]["binary_failed"] >= 1 and again["counts"]["source"] >= 1
+    assert again["hits"] == first["hits"]
+
+
+def test_no_cache_keeps_no_binaries(tmp_path):
+    counts = _render(tmp_path, tmp_path / "cache", ALGCL_NO_CACHE="1")["counts"]
+    assert counts["binary"] == 0 and counts["source"] >= 1
+    assert not _binaries(tmp_path / "cache")
+
+
+def test_bytes_entries_round_trip_and_refuse_damage(tmp_path, monkeypatch):
+    monkeypatch.setenv("ALGCL_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("ALGCL_NO_CACHE", raising=False)
+    cache.store_bytes("program", "k", b"\x00binary\xff")
+    assert cache.load_bytes("program", "k") == b"\x00binary\xff"
+    path = cache.bytes_path("program", "k")
+    path.write_bytes(path.read_bytes()[:-1])  # truncated
+    assert cache.load_bytes("program", "k") is None
+    assert not path.exists()
+    assert cache.load_bytes("program", "absent") is None
+    assert not [p for p in path.parent.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_an_entry_whose_trial_crashed_is_dropped(tmp_path, monkeypatch):
+    monkeypatch.setenv("ALGCL_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("ALGCL_NO_CACHE", raising=False)
+    cache.store_bytes("program", "k", b"binary")
+    with cache.trying_bytes("program", "k"):  # a trial that ends leaves no mark
+        pass
+    assert cache.load_bytes("program", "k") == b"binary"
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True)
+    path = cache.bytes_path("program", "k")
+    path.with_name(f"{path.name}.trial-{gone.stdout.strip()}").touch()  # its process died trying it
+    assert cache.load_bytes("program", "k") is None
+    assert list(path.parent.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_a_binary_that_crashes_the_driver_crashes_one_process_only(tmp_path):
+    """A sound entry holding half of a real binary: a driver may refuse it or crash on it; either
+    way the next process builds the source and renders."""
+    first = _render(tmp_path, tmp_path / "cache")
+    for path in _binaries(tmp_path / "cache"):
+        half = path.read_bytes()[32:]
+        half = half[:len(half) // 2]
+        path.write_bytes(hashlib.sha256(half).digest() + half)
+    _child(RENDER, tmp_path, tmp_path / "cache")  # may crash
+    again = _render(tmp_path, tmp_path / "cache")
+    assert again["hits"] == first["hits"]
