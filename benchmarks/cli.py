@@ -76,13 +76,13 @@ t["later frame, kernel"] = float(later.metadata["render_seconds"])
 mark = time.perf_counter()
 image.save(sys.argv[3])
 t["write PNG"] = time.perf_counter() - mark
-t["child, after start"] = time.perf_counter() - began
+t["stages in all (child)"] = time.perf_counter() - began
 print(json.dumps({"t": t, "counts": build_counts(), "sympy": "sympy" in sys.modules}))
 """
 
 STAGES = ["python start", "import algcl", "pyopencl + device", "load surface", "build (binary cache hit)",
           "build (miss: source)", "first frame", "first frame, kernel", "later frame", "later frame, kernel",
-          "write PNG", "algcl render process (hit)", "algcl render process (miss)",
+          "write PNG", "stages in all (child)", "algcl render process (hit)", "algcl render process (miss)",
           "python -m algcl.cli process (hit)", "baseline process",
           "surf process", "algcl render (hit) / surf"]
 
@@ -153,6 +153,7 @@ def main() -> None:
 
     import algcl
     from algcl.device import context_for
+    from algcl.errors import AlgclError
 
     dev = context_for(None).devices[0]
     machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; {dev.name.strip()} "
@@ -161,12 +162,15 @@ def main() -> None:
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}, {machine}; {args.size}x{args.size}, median of {args.runs} "
           "rounds (wall-clock seconds)")
     size = f"{args.size}x{args.size}"
-    rows = []
+    started, rows = time.strftime("%Y-%m-%d %H:%M"), []
     with tempfile.TemporaryDirectory(prefix="algcl-cli-") as work:
         miss_cache = os.path.join(work, "cache")
         miss_env = _environment(ALGCL_CACHE_DIR=miss_cache)
         for name in args.surfaces:
-            algcl.load(name)  # an unknown name fails here, before any timing
+            try:
+                algcl.load(name)  # an unknown name fails here, before any timing
+            except AlgclError as exc:
+                raise SystemExit(f"benchmarks/cli.py: {exc}") from None
             out = os.path.join(work, f"{name}.png")
             child = [sys.executable, "-c", CHILD, name, str(args.size), out]
             render = [cli, "render", name, "--size", size, "-o", out, "--quiet"]
@@ -212,7 +216,7 @@ def main() -> None:
             print(f"# {name} done", file=sys.stderr, flush=True)
     table(rows, args.surfaces)
     if args.json:
-        write_json(args.json, rows, machine, args)
+        write_json(args.json, rows, machine, args, started)
 
 
 def table(rows: list[dict], surfaces: list[str]) -> None:
@@ -229,7 +233,7 @@ def table(rows: list[dict], surfaces: list[str]) -> None:
         print(f"| {stage} | " + " | ".join(cells) + " |")
 
 
-def write_json(path: str, rows: list[dict], machine: str, args) -> None:
+def write_json(path: str, rows: list[dict], machine: str, args, started: str) -> None:
     """Add this run to *path* in docs/results' form: what, machine, runs (date, commit, command, rows)."""
     try:
         data = json.loads(open(path).read()) if os.path.exists(path) else {}
@@ -241,7 +245,7 @@ def write_json(path: str, rows: list[dict], machine: str, args) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip()
     data.setdefault("runs", []).append({
-        "date": time.strftime("%Y-%m-%d %H:%M"), "commit": commit,
+        "date": started, "commit": commit,
         "command": "python benchmarks/cli.py " + " ".join(sys.argv[1:]), "size": args.size,
         "runs": args.runs, "rows": rows})
     with open(path, "w") as f:
