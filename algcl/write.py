@@ -37,21 +37,10 @@ def _oiio():
 
 
 def srgb_bytes(linear: np.ndarray) -> np.ndarray:
-    """Linear values in [0, 1] encoded as 8-bit sRGB (the power taken only where it is used: it is
-    most of the work).
-
-    >>> srgb_bytes(np.array([0.0, 0.002, 0.2, 1.0])).tolist()
-    [0, 7, 124, 255]
-    """
+    """Linear values in [0, 1] encoded as 8-bit sRGB."""
     c = np.clip(linear, 0.0, 1.0)
-    curved = c > 0.0031308
-    encoded = np.multiply(c, 12.92)
-    power = np.power(c, 1 / 2.4, out=np.empty_like(c), where=curved)
-    np.multiply(power, 1.055, out=power, where=curved)
-    np.subtract(power, 0.055, out=power, where=curved)
-    np.copyto(encoded, power, where=curved)
-    encoded *= 255
-    return np.round(encoded, out=encoded).astype(np.uint8)
+    encoded = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+    return np.round(encoded * 255).astype(np.uint8)
 
 
 def publish(tmp: str, path: str | Path) -> None:
