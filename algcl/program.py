@@ -524,7 +524,8 @@ def build(context, program: Program):
 
     A one-device context's build is kept on disk too (`binary_key`, in algcl's cache: see
     `algcl.cache`), so a later process loads the binary instead of building the source; a binary
-    that does not load is dropped and the source built instead."""
+    that does not load is dropped and the source built instead. Where the compiler's output is
+    wanted the source is built whatever the cache holds (a driver need not log a binary's build)."""
     import pyopencl as cl
 
     key = (id(context), program.key())
@@ -533,7 +534,7 @@ def build(context, program: Program):
         with warnings.catch_warnings():
             if not compiler_output_wanted():
                 warnings.simplefilter("ignore", cl.CompilerWarning)
-            built = _from_binary(context, program, options)
+            built = None if compiler_output_wanted() else _from_binary(context, program, options)
             if built is None:
                 built = _from_source(context, program, options)
                 _store_binary(context, program, options, built)

@@ -145,3 +145,9 @@ def test_a_binary_that_crashes_the_driver_crashes_one_process_only(tmp_path):
     _child(RENDER, tmp_path, tmp_path / "cache")  # may crash
     again = _render(tmp_path, tmp_path / "cache")
     assert again["hits"] == first["hits"]
+
+
+def test_asking_for_the_compiler_output_builds_the_source(tmp_path):
+    _render(tmp_path, tmp_path / "cache")
+    counts = _render(tmp_path, tmp_path / "cache", ALGCL_VERBOSE="1")["counts"]
+    assert counts["binary"] == 0 and counts["source"] >= 1
