@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 
 import algcl
 import algcl.compiler as compiler
-from algcl import program
+from algcl import cprint, program
 from algcl.cli import main
 from algcl.compiler import compile_surface
 from algcl.errors import AlgclError, EqError
@@ -415,7 +415,7 @@ def test_ctrl_c_in_a_stage_ends_its_line_and_the_command(tmp_path, monkeypatch, 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(compiler, "c_block", interrupted)
+    monkeypatch.setattr(cprint, "c_block", interrupted)  # the compiler imports it when it compiles
     stream = io.StringIO()
     with reporting(stream, after=0):
         assert main(["compile", str(path)]) == 130
