@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -251,23 +252,28 @@ def table(rows: list[dict], peaks: dict | None = None) -> str:
     return "\n".join(lines)
 
 
-def _worker(args: dict) -> list[dict]:
-    """Run one configuration in a child process with its own PoCL settings; returns its rows."""
+def _worker(args: dict, function: str = "run_suite") -> list[dict]:
+    """Run `run_suite` (or another function of this module named by *function*) on *args* in a child
+    process with its own PoCL settings and empty build caches; returns its rows."""
     env = dict(os.environ)
     env["ALGCL_NO_CACHE"] = "1"
     if args.get("threads"):
         env["POCL_MAX_PTHREAD_COUNT"] = env["POCL_CPU_MAX_CU_COUNT"] = str(args["threads"])
-    code = ("import json, sys; from algcl.bench import run_suite; a = json.loads(sys.argv[1]); "
-            "a.pop('threads', None); print(json.dumps(run_suite(**a)))")
+    code = (f"import json, sys; from algcl.bench import {function}; a = json.loads(sys.argv[1]); "
+            f"a.pop('threads', None); print(json.dumps({function}(**a)))")
     # Surface files by absolute path, and the child in a neutral folder: run from a checkout, the
     # checkout's own (uninstalled) algcl/ would otherwise shadow the installed package.
     args = {**args, "surfaces": [os.path.abspath(s) if os.path.exists(s) else s for s in args["surfaces"]]}
-    with tempfile.TemporaryDirectory(prefix="algcl-bench-pocl-") as cache:  # cold builds: an empty cache
+    # Cold builds: PoCL's cache and pyopencl's binary cache (which serves the implementations that
+    # keep none of their own, Intel's runtime among them; it lives under XDG_CACHE_HOME) both empty.
+    with tempfile.TemporaryDirectory(prefix="algcl-bench-pocl-") as cache:
         env["POCL_CACHE_DIR"] = cache
+        env["XDG_CACHE_HOME"] = os.path.join(cache, "xdg")
         proc = subprocess.run([sys.executable, "-c", code, json.dumps(args)], env=env, capture_output=True,
                               text=True, cwd=tempfile.gettempdir())
     if proc.returncode != 0:
-        last = proc.stderr.strip().splitlines()[-1]
+        lines = proc.stderr.strip().splitlines()
+        last = lines[-1] if lines else f"exit status {proc.returncode}, nothing on stderr"
         raise AlgclError(f"a benchmark process failed: {last.removeprefix('algcl.errors.AlgclError: ')}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -345,3 +351,307 @@ def parse_threads(text: str) -> list[int]:
     if not values or min(values) < 1 or not all(math.isfinite(v) for v in values):
         raise AlgclError(f"--threads takes whole numbers like 1,2,4, not '{text}'")
     return values
+
+
+# ---- devices side by side ------------------------------------------------------------------------------
+
+# What ``--device all`` runs by default: the suite and the degree-16 surface, at a size that keeps a
+# run of two devices within a few minutes on two cores.
+DEVICE_SUITE = [*SUITE, "chmutov-16"]
+DEVICE_SIZE = 512
+PEAK_ROUNDS = 3  # rounds of `peak_gflops` per device and precision (each the median of 3 launches)
+
+
+def _failure(exc: Exception) -> str:
+    """An AlgclError's or OpenCL error's message in one line, for a row that could not be measured."""
+    from .device import build_failure_reason
+
+    return build_failure_reason(str(exc)) if "build failed" in str(exc) else " ".join(str(exc).split())[:300]
+
+
+def _prepared(scene: Scene, solver: str, precision: str, device: str, size: int) -> dict:
+    """A case's builds and first frame on *device*: the build cold (the program's first, with its
+    first 8x8 frame), warm (the same program in a new context, from the implementation's or
+    pyopencl's cache) and the first frame at *size*; the reason where it cannot be measured."""
+    import pyopencl as cl
+
+    from .device import context_for
+    from .program import build
+
+    try:
+        start = time.perf_counter()
+        first = scene.render(8, 8, solver=solver, precision=precision, device=device)
+        cold = time.perf_counter() - start
+        program = scene.render_program(solver=solver, precision=precision, device=device)
+        fresh = cl.Context(context_for(device).devices)
+        start = time.perf_counter()
+        build(fresh, program)
+        warm = time.perf_counter() - start
+        start = time.perf_counter()
+        scene.render(size, size, solver=solver, precision=precision, device=device)
+        first_frame = time.perf_counter() - start
+    except (AlgclError, cl.Error) as exc:
+        return {"error": _failure(exc)}
+    return {"solver": first.metadata["solver"], "lanes": int(first.metadata["lanes"]),
+            "build_cold_s": cold, "build_warm_s": warm, "first_frame_s": first_frame, "times": []}
+
+
+def _ratios(mine: list[float], first: list[float]) -> float:
+    """The median over the rounds of mine / first, round by round (both measured in each round)."""
+    return statistics.median(a / b for a, b in zip(mine, first))
+
+
+def run_devices(surfaces: list[str], size: int = DEVICE_SIZE, runs: int = 5,
+                solvers: Sequence[str] = ("auto",), precisions: Sequence[str] = ("float", "double"),
+                devices: Sequence[str] = ("0:0",)) -> list[dict]:
+    """The devices side by side: rows of the arithmetic peak per precision and of the suite's
+    measures per surface x solver x precision, one row per device, the devices interleaved round by
+    round (A, B, A, B, ...) so that the machine's slow spells fall on all of them. Each row is
+    compared with the first device (the reference) that measured the same case: ``ratio`` is the
+    median of the per-round ratios (time / the reference's for renders, GFLOP/s / the reference's
+    for the peak) and ``differing_pixels`` the pixels whose hit or miss differs from the reference's
+    last frame. A case a device cannot build or run gives a row with its ``error``.
+
+    >>> rows = run_devices(["sphere"], size=8, runs=1, precisions=["float"])
+    >>> [(r["case"], r["device"], r["ratio"]) for r in rows]
+    [('peak', '0:0', 1.0), ('render', '0:0', 1.0)]
+    """
+    import pyopencl as cl
+
+    from .program import SOLVERS
+
+    if runs < 1 or size < 1:
+        raise AlgclError("--runs and --size must be at least 1")
+    rows: list[dict] = []
+    peaks = {(p, d): {"case": "peak", "precision": p, "device": d, "rounds": []}
+             for p in precisions for d in devices}
+    for _ in range(PEAK_ROUNDS):
+        for precision in precisions:
+            for d in devices:
+                row = peaks[(precision, d)]
+                if "error" not in row:
+                    try:
+                        row["rounds"].append(peak_gflops(d, precision))
+                    except (AlgclError, cl.Error) as exc:
+                        row["error"] = _failure(exc)
+    for precision in precisions:
+        measured = [r for d in devices if "error" not in (r := peaks[(precision, d)])]
+        for r in measured:
+            r["gflops"] = statistics.median(r["rounds"])
+            r["reference"] = measured[0]["device"]
+            r["ratio"] = _ratios(r["rounds"], measured[0]["rounds"])
+        rows += [peaks[(precision, d)] for d in devices]
+    peak_of = {(r["precision"], r["device"]): r.get("gflops") for r in rows}
+
+    for name in surfaces:
+        scene = scene_named(name)
+        degree = scene.surface.max_part_degree
+        for solver in solvers:
+            if solver != "auto" and SOLVERS.get(solver, 0) < degree:
+                continue
+            cases = {(p, d): _prepared(scene, solver, p, d, size) for p in precisions for d in devices}
+            last_hits: dict[tuple[str, str], np.ndarray] = {}
+            for _ in range(runs):
+                for precision in precisions:
+                    for d in devices:
+                        case = cases[(precision, d)]
+                        if "error" in case:
+                            continue
+                        try:
+                            img = scene.render(size, size, solver=solver, precision=precision, device=d)
+                        except (AlgclError, cl.Error) as exc:
+                            case.clear()
+                            case["error"] = _failure(exc)
+                            continue
+                        case["times"].append(float(img.metadata["render_seconds"]))
+                        last_hits[(precision, d)] = img.hits
+            for precision in precisions:
+                measured = [d for d in devices if "error" not in cases[(precision, d)]]
+                solver_ops, solved_share = None, None
+                if measured:
+                    solved = cases[(precision, measured[0])]["solver"]
+                    solver_ops, solved_share = solver_operations(scene, solved, precision, measured[0])
+                for d in devices:
+                    case = cases[(precision, d)]
+                    row = {"case": "render", "surface": name, "degree": scene.surface.degree,
+                           "solver": solver, "precision": precision, "size": size, "runs": runs, "device": d}
+                    if "error" in case:
+                        rows.append({**row, "error": case["error"]})
+                        continue
+                    ref = measured[0]
+                    times, med = case["times"], statistics.median(case["times"])
+                    ops = solved_share * (scene.surface.counts["coefficients"]["after"] + (solver_ops or 0))
+                    peak = peak_of.get((precision, d))
+                    rows.append({
+                        **row, "solver": case["solver"], "lanes": case["lanes"], "median_s": med,
+                        "min_s": min(times), "max_s": max(times), "times": times,
+                        "mrays_s": size * size / med / 1e6, "build_cold_s": case["build_cold_s"],
+                        "build_warm_s": case["build_warm_s"], "first_frame_s": case["first_frame_s"],
+                        "coefficient_ops": scene.surface.counts["coefficients"]["after"],
+                        "solver_ops": solver_ops, "solved_share": solved_share,
+                        "bound_mrays_s": peak * 1e3 / ops if peak and ops else None,
+                        "hit_pixels": int(last_hits[(precision, d)].sum()), "reference": ref,
+                        "ratio": _ratios(times, cases[(precision, ref)]["times"]),
+                        "differing_pixels": int((last_hits[(precision, d)]
+                                                 != last_hits[(precision, ref)]).sum()),
+                    })
+    return rows
+
+
+def machine() -> str:
+    """This machine in one line: the CPU's model, the cores, the memory, the system and Python.
+
+    >>> "Python" in machine()
+    True
+    """
+    import platform
+
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            model = next((line.split(":", 1)[1].strip() for line in f
+                          if line.startswith("model name")), model)
+    except OSError:
+        pass
+    try:
+        memory = f", {os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GiB"
+    except (ValueError, OSError, AttributeError):
+        memory = ""
+    return (f"{model}, {os.cpu_count()} cores{memory}, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}")
+
+
+def commit() -> str | None:
+    """The git commit of the algcl source that runs (``-dirty`` with uncommitted changes), or None
+    where it is not a git checkout."""
+    folder = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        proc = subprocess.run(["git", "-C", folder, "describe", "--always", "--dirty", "--abbrev=7"],
+                              capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return proc.stdout.strip() or None if proc.returncode == 0 else None
+
+
+def bench_devices(surfaces: Sequence[str] | None = None, size: int = DEVICE_SIZE, runs: int = 5,
+                  solvers: Sequence[str] = ("auto",), precisions: Sequence[str] = ("float", "double"),
+                  devices: str = "all", cold: bool = True, command: str | None = None) -> dict:
+    """Every device *devices* names (``all``, or a list such as ``pocl,intel``: see
+    `algcl.device.named_devices`) probed, and the ones that work measured side by side
+    (`run_devices`); a device that fails its probe is listed with its reason. *cold* runs the
+    measures in a child process with empty build caches (cold build times); without it they run
+    in this process. Returns the date, commit, *command*, machine, devices and rows.
+
+    >>> result = bench_devices(["sphere"], size=8, runs=1, precisions=["float"], cold=False)
+    >>> sorted(result), [d["state"] for d in result["devices"]][:1]
+    (['command', 'commit', 'date', 'devices', 'machine', 'rows'], ['works'])
+    """
+    from .device import named_devices
+
+    surfaces = list(surfaces or DEVICE_SUITE)
+    check_suite(surfaces, solvers, precisions, size, runs)
+    found = named_devices(devices)
+    working = [d.index for d in found if d.state == "works"]
+    if not working:
+        listed = "; ".join(f"{d.index} {d.name} ({d.platform}): {d.state}" for d in found)
+        raise AlgclError(f"none of the devices '{devices}' names can run algcl's programs ({listed}); "
+                         "`algcl devices` says what to do about each")
+    args = {"surfaces": surfaces, "size": size, "runs": runs, "solvers": list(solvers),
+            "precisions": list(precisions), "devices": working}
+    rows = _worker(args, "run_devices") if cold else run_devices(**args)
+    return {"date": time.strftime("%Y-%m-%d %H:%M"), "commit": commit(), "command": command,
+            "machine": machine(),
+            "devices": [{"index": d.index, "name": d.name, "platform": d.platform, "opencl": d.opencl_version,
+                         "driver": d.driver_version, "compute_units": d.compute_units, "double": d.double,
+                         "state": d.state} for d in found],
+            "rows": rows}
+
+
+def _label(device: dict) -> str:
+    """A device's column heading: its index and its implementation's key (pocl, intel, ...)."""
+    from .program import platform_of
+
+    platform = SimpleNamespace(name=device["platform"])
+    return f"{device['index']} {platform_of(SimpleNamespace(devices=[SimpleNamespace(platform=platform)]))}"
+
+
+def devices_table(result: dict) -> str:
+    """A `bench_devices` result as markdown: the devices with their versions and states, then the
+    peak, the renders (lanes, ms/frame, ratios to the first device, Mrays/s, the share of the
+    arithmetic bound, differing pixels) and the builds, one column per working device and measure."""
+    working = [d for d in result["devices"] if d["state"] == "works"]
+    labels = {d["index"]: _label(d) for d in working}
+    order = [d["index"] for d in working]
+    first, others = order[0], order[1:]
+    lines = [f"# {result['command'] or 'algcl bench --device'}, {result['date']}, "
+             f"commit {result['commit'] or 'unknown'}",
+             f"machine: {result['machine']}", "",
+             "| device | name | platform | OpenCL | driver | compute units | state |", "|" + " --- |" * 7]
+    lines += [f"| {d['index']} | {d['name']} | {d['platform']} | {d['opencl']} | {d['driver']} | "
+              f"{d['compute_units']} | {d['state']} |" for d in result["devices"]]
+
+    def cells(values: dict, fmt) -> list[str]:
+        return [fmt(values[i]) if values.get(i) is not None else "-" for i in order]
+
+    def versus(rows: dict, key: str = "ratio", fmt: str = ".2f") -> list[str]:
+        return [format(rows[i][key], fmt) if key in rows.get(i, {}) else "-" for i in others]
+
+    by_case: dict[tuple, dict[str, dict]] = {}
+    for r in result["rows"]:
+        key = ("peak", r["precision"]) if r["case"] == "peak" else (
+            r["surface"], r["degree"], r["precision"], r["size"])
+        by_case.setdefault(key, {})[r["device"]] = r
+    errors = [(labels.get(r["device"], r["device"]), r) for r in result["rows"] if "error" in r]
+
+    lines += ["", "Arithmetic peak, GFLOP/s (FMA chains; x first: GFLOP/s over the first device's):", "",
+              "| precision | " + " | ".join(labels[i] for i in order) +
+              "".join(f" | {labels[i]} x {labels[first]}" for i in others) + " |",
+              "|" + " --- |" * (1 + len(order) + len(others))]
+    for key, rows in by_case.items():
+        if key[0] == "peak":
+            gflops = {i: r.get("gflops") for i, r in rows.items()}
+            cols = cells(gflops, lambda v: f"{v:.1f}") + versus(rows)
+            lines.append(f"| {key[1]} | " + " | ".join(cols) + " |")
+
+    renders = {k: v for k, v in by_case.items() if k[0] != "peak"}
+    size = next(iter(renders))[3] if renders else 0
+    head = (["surface", "deg", "solver", "precision", "lanes"]
+            + [f"ms/frame {labels[i]}" for i in order] + [f"{labels[i]} / {labels[first]}" for i in others]
+            + [f"Mrays/s {labels[i]}" for i in order] + [f"% of bound {labels[i]}" for i in order]
+            + [f"pixels differing {labels[i]}" for i in others])
+    lines += ["", f"Renders at {size}x{size}, median of the rounds (lanes: rays a work-item, per device; "
+              f"{len(others) and 'ratio: time over the first device, median of the rounds; '}"
+              "pixels differing: hit or miss unlike the first device's):", "",
+              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for (surface, degree, precision, _), rows in renders.items():
+        ok = {i: r for i, r in rows.items() if "error" not in r}
+        solver = next((r["solver"] for r in ok.values()), "-")
+        lanes = ", ".join(str(ok[i]["lanes"]) if i in ok else "-" for i in order)
+        lines.append("| " + " | ".join(
+            [surface, str(degree), solver, precision, lanes]
+            + cells({i: r.get("median_s") for i, r in ok.items()}, lambda v: f"{1e3 * v:.1f}") + versus(ok)
+            + cells({i: r.get("mrays_s") for i, r in ok.items()}, lambda v: f"{v:.2f}")
+            + [f"{100 * ok[i]['mrays_s'] / ok[i]['bound_mrays_s']:.1f}%"
+               if ok.get(i, {}).get("bound_mrays_s") else "-" for i in order]
+            + versus(ok, "differing_pixels", "d")) + " |")
+
+    head = (["surface", "precision"] + [f"build cold s {labels[i]}" for i in order]
+            + [f"warm s {labels[i]}" for i in order] + [f"first frame s {labels[i]}" for i in order])
+    lines += ["", "Builds (cold: the program's first build and 8x8 frame; warm: the same program in a new "
+              "context, from the implementation's or pyopencl's cache; first frame: the first at the size):",
+              "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for (surface, _, precision, _), rows in renders.items():
+        ok = {i: r for i, r in rows.items() if "error" not in r}
+        lines.append("| " + " | ".join(
+            [surface, precision]
+            + [c for key in ("build_cold_s", "build_warm_s", "first_frame_s")
+               for c in cells({i: r[key] for i, r in ok.items()}, lambda v: f"{v:.2f}")]) + " |")
+    if errors:
+        lines += ["", "Not measured:", ""]
+        lines += [f"* {label}: " + (f"{r['surface']} {r['precision']}" if r["case"] == "render"
+                                    else f"peak {r['precision']}") + f": {r['error']}" for label, r in errors]
+    failed = [d for d in result["devices"] if d["state"] != "works"]
+    if failed:
+        lines += ["", "Devices left out (their probe failed; `algcl devices` says what to do):", ""]
+        lines += [f"* {d['index']} {d['name']} ({d['platform']}): {d['state']}" for d in failed]
+    return "\n".join(lines)

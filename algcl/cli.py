@@ -26,6 +26,7 @@ examples:
   algcl compile steiner --kernel   # the whole program a device builds
   algcl devices
   algcl bench --size 256 --runs 3  # Mrays/s per surface, solver and precision
+  algcl bench --device all         # every device side by side: rates, builds, peaks, pixels differing
   algcl accuracy steiner --runs 3  # error against certified roots vs speed (pip install 'algcl[accuracy]')
   algcl surfaces
   algcl --version
@@ -203,7 +204,8 @@ def _parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="benchmark OpenCL devices on a fixed suite of surfaces")
     b.add_argument("surfaces", nargs="*", help="surfaces (default: the suite in docs/performance.md)")
-    b.add_argument("--size", type=int, default=1024, help="frame width and height (default: 1024)")
+    b.add_argument("--size", type=int, help="frame width and height (default: 1024; 512 with several "
+                   "devices)")
     b.add_argument("--runs", type=int, default=5, help="timed frames per case (default: 5)")
     b.add_argument("--solvers", default="auto", help="comma-separated, or 'all' (default: auto)")
     b.add_argument("--precisions", default="float,double", help="default: float,double")
@@ -211,7 +213,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--degree-sweep", action="store_true", help="time per ray against degree 2..16")
     b.add_argument("--resolution-sweep", action="store_true", help="time per frame against size")
     b.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
-    b.add_argument("--device", help="OpenCL device: P:D index or part of its name")
+    b.add_argument("--device", help="OpenCL device: P:D index or part of its name; 'all', or several "
+                   "separated by commas (pocl,intel), measures the devices side by side")
     a = sub.add_parser("accuracy", help="error against certified roots and speed, per solver, precision "
                        "and tolerance")
     a.add_argument("surfaces", nargs="*", help="surfaces (default: steiner, kummer, barth-sextic)")
@@ -417,12 +420,34 @@ def _bench(args) -> None:
             raise AlgclError(f"unknown precision '{name}' (known: {', '.join(PRECISIONS)})")
     if args.json:
         check_folder(args.json)  # before the work, not after it
-    result = bench(args.surfaces or None, args.size, args.runs, solvers, precisions, args.device,
-                   parse_threads(args.threads) if args.threads else (None,), args.degree_sweep,
-                   args.resolution_sweep)
-    print(report(result))
+    if args.device and (args.device.strip().lower() == "all" or "," in args.device):
+        result = _bench_devices(args, solvers, precisions)
+    else:
+        threads = parse_threads(args.threads) if args.threads else (None,)
+        result = bench(args.surfaces or None, args.size or 1024, args.runs, solvers, precisions, args.device,
+                       threads, args.degree_sweep, args.resolution_sweep)
+        print(report(result))
     if args.json:
         atomic_text(args.json, json.dumps(result, indent=1))
+
+
+def _bench_devices(args, solvers: list[str], precisions: list[str]) -> dict:
+    """``algcl bench --device all`` (or a list of devices): the devices side by side; the result."""
+    import shlex
+
+    from .bench import DEVICE_SIZE, bench_devices, devices_table
+
+    single = [flag for flag, given in (("--threads", args.threads), ("--degree-sweep", args.degree_sweep),
+                                       ("--resolution-sweep", args.resolution_sweep)) if given]
+    if single:
+        shown = " and ".join(single)
+        verb = "work" if len(single) > 1 else "works"
+        raise AlgclError(f"{shown} {verb} on one device only, not with --device {args.device}: name one "
+                         f"device, or leave out {shown}")
+    result = bench_devices(args.surfaces or None, args.size or DEVICE_SIZE, args.runs, solvers, precisions,
+                           args.device, command=shlex.join(["algcl", *args.argv]))
+    print(devices_table(result))
+    return result
 
 
 def _accuracy(args) -> None:
@@ -465,6 +490,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     try:
         args = _parser().parse_args(argv)
+        args.argv = list(sys.argv[1:] if argv is None else argv)  # the command, as run, for reports
     except KeyboardInterrupt:
         print("algcl: interrupted; nothing was written", file=sys.stderr)
         return 130

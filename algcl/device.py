@@ -297,14 +297,39 @@ def list_devices(probe_all: bool = False) -> list[DeviceInfo]:
     >>> any(d.double for d in list_devices())  # PoCL's CPU device has double precision
     True
     """
-    out = []
-    for entry in _enumerate():
-        dev = entry.device
-        found = probe(dev) if probe_all else remembered(dev)
-        out.append(DeviceInfo(entry.index, dev.name.strip(), entry.platform.name.strip(), dev.version.strip(),
-                              dev.driver_version.strip(), dev.max_compute_units, bool(dev.double_fp_config),
-                              found.describe() if found is not None else "not probed"))
-    return out
+    return [_info(entry, probe(entry.device) if probe_all else remembered(entry.device))
+            for entry in _enumerate()]
+
+
+def _info(entry: _Entry, found: Probe | None) -> DeviceInfo:
+    dev = entry.device
+    return DeviceInfo(entry.index, dev.name.strip(), entry.platform.name.strip(), dev.version.strip(),
+                      dev.driver_version.strip(), dev.max_compute_units, bool(dev.double_fp_config),
+                      found.describe() if found is not None else "not probed")
+
+
+def named_devices(spec: str = "all") -> list[DeviceInfo]:
+    """The devices *spec* names, each probed: ``all`` for every device, else a comma-separated list
+    of what ``--device`` takes (``P:D`` indices and names, each naming one device), in the order
+    given, each device once. A name that fits no device, or several, is an `AlgclError`.
+
+    >>> [d.index for d in named_devices("0:0,0")]
+    ['0:0']
+    """
+    entries = _enumerate()
+    if spec.strip().lower() == "all":
+        chosen = entries
+    else:
+        words = [w.strip() for w in spec.split(",")]
+        if not all(words):
+            raise AlgclError(f"--device '{spec}': an empty name in the list; give indices or names "
+                             "separated by commas, such as 0:0,1:0, or all")
+        chosen = []
+        for word in words:
+            entry = _match(word, entries)
+            if all(entry.index != e.index for e in chosen):
+                chosen.append(entry)
+    return [_info(entry, probe(entry.device)) for entry in chosen]
 
 
 def default_candidates(entries: list[_Entry] | None = None) -> list[_Entry]:
