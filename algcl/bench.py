@@ -533,6 +533,14 @@ def commit() -> str | None:
     return proc.stdout.strip() or None if proc.returncode == 0 else None
 
 
+def _load() -> float | None:
+    """The 1-minute load average (how busy the machine is: cores' worth of runnable work), if known."""
+    try:
+        return os.getloadavg()[0]
+    except (OSError, AttributeError):
+        return None
+
+
 def bench_devices(surfaces: Sequence[str] | None = None, size: int = DEVICE_SIZE, runs: int = 5,
                   solvers: Sequence[str] = ("auto",), precisions: Sequence[str] = ("float", "double"),
                   devices: str = "all", cold: bool = True, command: str | None = None) -> dict:
@@ -543,8 +551,8 @@ def bench_devices(surfaces: Sequence[str] | None = None, size: int = DEVICE_SIZE
     in this process. Returns the date, commit, *command*, machine, devices and rows.
 
     >>> result = bench_devices(["sphere"], size=8, runs=1, precisions=["float"], cold=False)
-    >>> sorted(result), [d["state"] for d in result["devices"]][:1]
-    (['command', 'commit', 'date', 'devices', 'machine', 'rows'], ['works'])
+    >>> sorted(result), [d["state"] for d in result["devices"]][:1]  # doctest: +NORMALIZE_WHITESPACE
+    (['command', 'commit', 'date', 'devices', 'load_average', 'machine', 'rows', 'seconds'], ['works'])
     """
     from .device import named_devices
 
@@ -558,9 +566,10 @@ def bench_devices(surfaces: Sequence[str] | None = None, size: int = DEVICE_SIZE
                          "`algcl devices` says what to do about each")
     args = {"surfaces": surfaces, "size": size, "runs": runs, "solvers": list(solvers),
             "precisions": list(precisions), "devices": working}
+    date, began, load = time.strftime("%Y-%m-%d %H:%M"), time.perf_counter(), _load()
     rows = _worker(args, "run_devices") if cold else run_devices(**args)
-    return {"date": time.strftime("%Y-%m-%d %H:%M"), "commit": commit(), "command": command,
-            "machine": machine(),
+    return {"date": date, "commit": commit(), "command": command, "machine": machine(),
+            "seconds": time.perf_counter() - began, "load_average": [load, _load()],
             "devices": [{"index": d.index, "name": d.name, "platform": d.platform, "opencl": d.opencl_version,
                          "driver": d.driver_version, "compute_units": d.compute_units, "double": d.double,
                          "state": d.state} for d in found],
@@ -585,7 +594,8 @@ def devices_table(result: dict) -> str:
     first, others = order[0], order[1:]
     lines = [f"# {result['command'] or 'algcl bench --device'}, {result['date']}, "
              f"commit {result['commit'] or 'unknown'}",
-             f"machine: {result['machine']}", "",
+             f"machine: {result['machine']}; {result['seconds']:.0f} s; load average "
+             + " to ".join(f"{v:.1f}" for v in result["load_average"] if v is not None), "",
              "| device | name | platform | OpenCL | driver | compute units | state |", "|" + " --- |" * 7]
     lines += [f"| {d['index']} | {d['name']} | {d['platform']} | {d['opencl']} | {d['driver']} | "
               f"{d['compute_units']} | {d['state']} |" for d in result["devices"]]
