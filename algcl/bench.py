@@ -566,9 +566,10 @@ def bench_devices(surfaces: Sequence[str] | None = None, size: int = DEVICE_SIZE
                          "`algcl devices` says what to do about each")
     args = {"surfaces": surfaces, "size": size, "runs": runs, "solvers": list(solvers),
             "precisions": list(precisions), "devices": working}
-    date, began, load = time.strftime("%Y-%m-%d %H:%M"), time.perf_counter(), _load()
+    # The commit of the code that runs: read before the run, which may last minutes.
+    date, source, began, load = time.strftime("%Y-%m-%d %H:%M"), commit(), time.perf_counter(), _load()
     rows = _worker(args, "run_devices") if cold else run_devices(**args)
-    return {"date": date, "commit": commit(), "command": command, "machine": machine(),
+    return {"date": date, "commit": source, "command": command, "machine": machine(),
             "seconds": time.perf_counter() - began, "load_average": [load, _load()],
             "devices": [{"index": d.index, "name": d.name, "platform": d.platform, "opencl": d.opencl_version,
                          "driver": d.driver_version, "compute_units": d.compute_units, "double": d.double,
