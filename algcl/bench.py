@@ -593,10 +593,11 @@ def devices_table(result: dict) -> str:
     labels = {d["index"]: _label(d) for d in working}
     order = [d["index"] for d in working]
     first, others = order[0], order[1:]
+    load = [f"{v:.1f}" for v in result["load_average"] if v is not None]
     lines = [f"# {result['command'] or 'algcl bench --device'}, {result['date']}, "
              f"commit {result['commit'] or 'unknown'}",
-             f"machine: {result['machine']}; {result['seconds']:.0f} s; load average "
-             + " to ".join(f"{v:.1f}" for v in result["load_average"] if v is not None), "",
+             f"machine: {result['machine']}; {result['seconds']:.0f} s"
+             + (f"; load average {' to '.join(load)}" if load else ""), "",
              "| device | name | platform | OpenCL | driver | compute units | state |", "|" + " --- |" * 7]
     lines += [f"| {d['index']} | {d['name']} | {d['platform']} | {d['opencl']} | {d['driver']} | "
               f"{d['compute_units']} | {d['state']} |" for d in result["devices"]]
