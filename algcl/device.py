@@ -280,6 +280,15 @@ def _is_cpu(entry: _Entry) -> bool:
         return False
 
 
+def is_gpu(context) -> bool:
+    """Whether the context's device is a GPU, whose private memory is registers: its programs keep
+    the isolators' stacks small (`algcl.program.Program`'s stack_path)."""
+    try:
+        return bool(context.devices[0].type & _cl().device_type.GPU)
+    except Exception:  # noqa: BLE001 - a driver that cannot say is taken for a CPU
+        return False
+
+
 def _platform_key(device) -> str:
     from .program import platform_of
 

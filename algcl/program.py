@@ -63,13 +63,25 @@ class Platform:
 
     options: tuple[str, ...] = ()
     defines: tuple[tuple[str, int], ...] = ()
+    # Settings the implementation reads from the environment when it compiles: set by `build`
+    # (whatever the process had), and each named in the program's text as ENV_<name> so that a
+    # binary or kernel cached under other settings is never reused.
+    environment: tuple[tuple[str, int], ...] = ()
 
 
 # Per platform, in one table. ELEMENTWISE_BUILTINS (kernels/maths.cl): PoCL's fabs, fmin, fmax,
 # isfinite and isinf are library calls; clang's element-wise builtins give the same results as
 # instructions. Other implementations inline their own builtins.
+# POCL_FORCE_PARALLEL_OUTER_LOOP 0: PoCL (4.0 and later; on by default) adds barriers to the loops of a
+# kernel without barriers whose trip count its uniformity analysis takes to be the same in every
+# work-item of a group, so that the group runs them in step. It takes the isolators' `while
+# (ANY(active))` loops in packets for such loops, and a work-item whose search ends first then ends
+# the others' too: PoCL 7.1 (LLVM 19) returned no root for rays whose packet shared a work-group
+# with a packet of rays from inside a sphere (tests/test_packets.py). Off, each work-item runs its
+# own loops; PoCL 3.0's frames take the same time either way.
 PLATFORMS = {
-    "pocl": Platform(defines=(("ELEMENTWISE_BUILTINS", 1),)),
+    "pocl": Platform(defines=(("ELEMENTWISE_BUILTINS", 1),),
+                     environment=(("POCL_FORCE_PARALLEL_OUTER_LOOP", 0),)),
     "intel": Platform(),
     "nvidia": Platform(),
     "other": Platform(),
@@ -265,7 +277,10 @@ class Program:
     last (a test's or a benchmark's own kernel). With *contract* False the program forbids the
     compiler to fuse a * b + c into one rounding (``#pragma OPENCL FP_CONTRACT OFF``; OpenCL C
     allows fusing by default, and implementations differ in where they do it): every operation
-    then rounds as written, on every implementation.
+    then rounds as written, on every implementation. With *stack_path* the isolators' stacks keep
+    each waiting interval's position and level only, and rebuild its coefficients when it is
+    searched (lane_stack.cl's STACK_PATH): the same answers bit for bit in a fraction of the
+    private memory (`private_bytes`), for devices whose private memory is registers (GPUs).
     """
 
     precision: str = "double"
@@ -279,6 +294,7 @@ class Program:
     kernels: tuple[str, ...] = ()
     entry: str = ""
     contract: bool = True
+    stack_path: bool = False
 
     def __post_init__(self):
         if self.precision not in PRECISIONS:
@@ -323,7 +339,10 @@ class Program:
         values |= {"LANES": self.lanes, "TILE_X": tile_x, "TILE_Y": tile_y}
         if self.surface is not None and self.effects is not None:
             values |= self.effects.defines()
+        if self.stack_path:
+            values["STACK_PATH"] = 1
         values |= dict(PLATFORMS[self.platform].defines)
+        values |= {f"ENV_{name}": value for name, value in PLATFORMS[self.platform].environment}
         return values
 
     def build_options(self) -> list[str]:
@@ -404,10 +423,19 @@ class Program:
         return text
 
     def private_bytes(self) -> int:
-        """An estimate of one work-item's private memory: the isolators' per-lane stacks of
-        coefficients (lane_stack.cl, MAXDEPTH deep) and a coefficient array per level of work."""
+        """An estimate of one work-item's private memory: the isolators' per-lane stacks (lane_stack.cl,
+        MAXDEPTH deep: coefficients, or with `stack_path` a position and a level) and a coefficient
+        array per level of work.
+
+        >>> Program("double", 4, solver="bernstein", degrees=(16,)).private_bytes()
+        37536
+        >>> Program("double", 4, solver="bernstein", degrees=(16,), stack_path=True).private_bytes()
+        11744
+        """
         n, size = self.max_degree + 1, 8 if self.precision == "double" else 4
-        return (BISECTION_LEVELS[self.precision] + n) * n * size * self.lanes
+        depth = BISECTION_LEVELS[self.precision]
+        stack = depth * (size + 4) if self.stack_path else depth * n * size
+        return (stack + n * n * size) * self.lanes
 
     def group_items(self) -> int:
         """Work-items a work-group of this program holds: a power of two (`WORK_GROUP_BYTES`).
@@ -538,6 +566,8 @@ def build(context, program: Program):
 
     key = (id(context), program.key())
     if key not in _built:
+        for name, value in PLATFORMS[program.platform].environment:
+            os.environ[name] = str(value)
         options = program.build_options()
         with warnings.catch_warnings():
             if not compiler_output_wanted():

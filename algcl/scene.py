@@ -36,7 +36,8 @@ from .sources import source_at
 from .view import DEFAULTS as DEFAULTS
 from .view import VIEW_OVERRIDES, ViewSettings, check_file
 
-RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes", "contract")
+RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes", "contract",
+                 "stack_path")
 # The highest degree (of P's largest irreducible factor, what a root finder sees) that float renders
 # without visible loss: in docs/accuracy.md's figures float's image error is at most 0.02% of the
 # pixels through degree 6 (Steiner, Kummer, the cusp, Barth's sextic), and 1.1% at degree 8
@@ -134,14 +135,16 @@ class Scene:
         return np.array(list(values.values()) or [0.0], dtype=np.float64)
 
     def _program(self, solver, precision, device, effects: Effects | None = None, lanes: int | None = 1,
-                 contract: bool = True):
+                 contract: bool = True, stack_path: bool | None = None):
         """The built program, its context, solver and precision; *lanes* rays per work-item (None:
-        the device's choice); *contract*: whether the compiler may fuse multiply-adds (`Program`)."""
-        context, program = self._program_for(solver, precision, device, effects, lanes, contract)
+        the device's choice); *contract*: whether the compiler may fuse multiply-adds; *stack_path*:
+        the isolators' stacks of positions only (`Program`; None: on GPUs)."""
+        context, program = self._program_for(solver, precision, device, effects, lanes, contract, stack_path)
         return context, build(context, program), program.solver, program.precision, program.lanes
 
     def _program_for(self, solver, precision, device, effects: Effects | None,
-                     lanes: int | None, contract: bool = True) -> tuple[object, Program]:
+                     lanes: int | None, contract: bool = True,
+                     stack_path: bool | None = None) -> tuple[object, Program]:
         """The device's context and the `Program` for these choices, unbuilt."""
         context = devices.context_for(device)
         if precision is None:
@@ -154,10 +157,14 @@ class Scene:
         solver = solver_for(solver, self.surface.max_part_degree, precision)
         if not isinstance(contract, bool):
             raise AlgclError(f"contract must be True or False, not {contract!r}")
-        key = (solver, precision, effects or Effects(), lanes, platform_of(context), contract)
+        if stack_path is None:
+            stack_path = devices.is_gpu(context)
+        elif not isinstance(stack_path, bool):
+            raise AlgclError(f"stack_path must be True, False or None, not {stack_path!r}")
+        key = (solver, precision, effects or Effects(), lanes, platform_of(context), contract, stack_path)
         if key not in self._programs:
             self._programs[key] = Program(precision, lanes, self.surface, solver, key[2], key[4],
-                                          contract=contract)
+                                          contract=contract, stack_path=stack_path)
         return context, self._programs[key]
 
     def render_program(self, **overrides) -> Program:
@@ -172,7 +179,7 @@ class Scene:
         effects, _ = self._settings(camera, overrides)
         return self._program_for(self.view("solver", overrides), self.view("precision", overrides),
                                  overrides.get("device"), effects, overrides.get("lanes"),
-                                 overrides.get("contract", True))[1]
+                                 overrides.get("contract", True), overrides.get("stack_path"))[1]
 
     def camera(self, width: int, height: int,
                overrides: dict | None = None) -> tuple[Camera, np.ndarray, float]:
@@ -196,7 +203,8 @@ class Scene:
         """Render the surface; *overrides* replace view settings (``eye``, ``fov``, ``clip``, ...,
         the effects ``shadows``, ``aa``, ``mode``, ...: see docs/eq-format.md) or set ``params``
         (a dict), ``solver``, ``precision``, ``tolerance``, ``device``, ``progress``, ``lanes`` and
-        ``contract`` (False: no fused multiply-adds, as `intersect`). ``lights``
+        ``contract`` (False: no fused multiply-adds, as `intersect`), ``stack_path`` (as
+        `intersect`). ``lights``
         is a list of direction vectors or dicts such as ``{"point": (2, 0, 3), "colour": (1, 1, 1)}``;
         ``cuts`` and ``curves`` are lists of planes (n, c) meaning n.x = c.
 
@@ -215,7 +223,7 @@ class Scene:
         effects, shading = self._settings(camera, overrides)
         context, program, solver, precision, lanes = self._program(
             self.view("solver", overrides), self.view("precision", overrides), overrides.get("device"),
-            effects, overrides.get("lanes"), overrides.get("contract", True))
+            effects, overrides.get("lanes"), overrides.get("contract", True), overrides.get("stack_path"))
         tolerance = self._tolerance(overrides, precision)
         degree = self.surface.max_part_degree
         if precision == "float" and degree > FLOAT_TRUSTED_DEGREE and not self._warned_float:
@@ -260,7 +268,7 @@ class Scene:
     def intersect(self, origins: ArrayLike, directions: ArrayLike, *, tmin: float = 0.0,
                   tmax: float = math.inf, solver: str = "auto", precision: str = "double",
                   params: dict | None = None, tolerance: float | None = None, device: str | None = None,
-                  lanes: int = 1, contract: bool = True) -> np.ndarray:
+                  lanes: int = 1, contract: bool = True, stack_path: bool | None = None) -> np.ndarray:
         """The first root t in (tmin, tmax] of P(o + t d) for each ray, ``inf`` where none.
 
         *origins* and *directions* have shape (N, n); directions are not normalised and no clip
@@ -270,6 +278,8 @@ class Scene:
         device's packets, *lanes* ignored). *contract* False forbids the OpenCL compiler to fuse
         a * b + c into one rounding (it may by default, and implementations differ in where): every
         operation rounds as written, a little slower (docs/devices.md, "Portable kernels").
+        *stack_path* True keeps the isolators' stacks as positions only, as on GPUs (None: the
+        device's choice); the answers are the same bit for bit.
 
         >>> load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]]).round(12).tolist()
         [4.0]
@@ -287,7 +297,7 @@ class Scene:
             return intersect(self, o, d, tmin=tmin, tmax=tmax, solver=solver, params=params,
                              tolerance=tolerance, device=device)
         context, program, _, precision, lanes = self._program(solver, precision, device, None, lanes,
-                                                              contract)
+                                                              contract, stack_path)
         tol = self._tolerance({"tolerance": tolerance}, precision)
         dtype = np.float64 if precision == "double" else np.float32
         if dtype is np.float32:

@@ -12,7 +12,44 @@
  * search at once (an answer, a bisection or a pop), each with its own coefficients, interval and
  * stack, until the packet's last lane has its answer; a push or a pop copies lane by lane. The
  * arithmetic of each lane is the scalar isolator's, so a packet's answers are the scalar ones.
+ * With STACK_PATH (lane_stack.cl) a pop rebuilds the interval's coefficients by `replay`.
  */
+
+/* de Casteljau at 1/2: row r of the triangle starts the left half's b[r] and ends the right
+ * half's b[n - r]. */
+void SOLVER_FN(halves)(const realW *b, realW *left, realW *right)
+{
+    realW row[DEG + 1];
+    UNROLL for (int i = 0; i <= DEG; ++i) row[i] = b[i];
+    UNROLL for (int r = 0; r <= DEG; ++r) {
+        left[r] = row[0];
+        right[DEG - r] = row[DEG - r];
+        UNROLL for (int i = 0; i < DEG - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
+    }
+}
+
+#if STACK_PATH
+/* In the lanes of m: b on [lo, lo + 2^-level], rebuilt from b on [0, 1] (`first`) by the level
+ * bisections that reach it, the search's own (lo is a multiple of 2^-level, so each comparison
+ * with a midpoint is exact). */
+void SOLVER_FN(replay)(const realW *first, realW *b, realW lo, intW level, maskW m)
+{
+    if (!ANY(m)) return;
+    realW cur[DEG + 1], start = 0;
+    UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = first[k];
+    for (int l = 0; l < MAXDEPTH; ++l) {
+        const maskW step = m && level > l;
+        if (!ANY(step)) break;
+        realW left[DEG + 1], right[DEG + 1];
+        SOLVER_FN(halves)(cur, left, right);
+        const realW middle = start + half_power((intW)(l + 1));
+        const maskW to_right = step && lo >= middle, to_left = step && !to_right;
+        UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = SELECT(SELECT(cur[k], left[k], to_left), right[k], to_right);
+        start = SELECT(start, middle, to_right);
+    }
+    UNROLL for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], cur[k], m);
+}
+#endif
 
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
  * (a multiple root: tangent rays, singular points) is reported at its midpoint; a half of a split
@@ -38,6 +75,10 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
         }
         b[i] = sum;
     }
+#if STACK_PATH
+    realW first[DEG + 1];
+    UNROLL for (int i = 0; i <= DEG; ++i) first[i] = b[i];
+#endif
     realW result = NO_ROOT;
     maskW active = MASK_TRUE; /* lanes without their answer */
     while (ANY(active)) {
@@ -73,21 +114,21 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
         active = active && !cluster;
         const maskW bisect = active && v >= 1;
         if (ANY(bisect)) {
-            /* de Casteljau at 1/2: row r of the triangle starts the left half's b[r] and ends the
-             * right half's b[n - r]. The left half stays in b, the right half goes on the stack. */
-            realW row[DEG + 1], left[DEG + 1], right[DEG + 1];
-            UNROLL for (int i = 0; i <= DEG; ++i) row[i] = b[i];
-            UNROLL for (int r = 0; r <= DEG; ++r) {
-                left[r] = row[0];
-                right[DEG - r] = row[DEG - r];
-                UNROLL for (int i = 0; i < DEG - r; ++i) row[i] = (real)0.5 * (row[i] + row[i + 1]);
-            }
+            /* The left half stays in b, the right half goes on the stack. */
+            realW left[DEG + 1], right[DEG + 1];
+            SOLVER_FN(halves)(b, left, right);
             push_RealStack(&stack, bisect, &top, right, DEG, lo + (real)0.5 * width, level + 1);
             UNROLL for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], left[k], bisect);
             level = SELECT(level, level + 1, bisect);
         }
         /* No root here: the next right half, or none left. */
+#if STACK_PATH
+        const maskW popped = active && !bisect && top > 0;
+#endif
         active = next_from_RealStack(&stack, active, !bisect, &top, b, DEG, &lo, &level);
+#if STACK_PATH
+        SOLVER_FN(replay)(first, b, lo, level, popped);
+#endif
     }
     return result;
 }

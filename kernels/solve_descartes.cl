@@ -10,7 +10,8 @@
  * Lane-synchronous (kernels/lanes.cl): every lane takes one step of its own search at once (the
  * Descartes transform of its interval, then an answer, a bisection or a pop), each with its own
  * polynomial, interval and stack, until the packet's last lane has its answer. The stacks are the
- * one place lanes index by their own count: a push or a pop copies lane by lane.
+ * one place lanes index by their own count: a push or a pop copies lane by lane. With STACK_PATH
+ * (lane_stack.cl) a pop rebuilds the interval's polynomial by `replay`.
  */
 
 /* p(x) <- p(x + 1) in place: n(n+1)/2 additions (Taylor shift by 1). */
@@ -42,6 +43,40 @@ void SOLVER_FN(normalize_by_power_of_two)(realW *q)
         q[k] *= scale;
 }
 
+/* The halves of q's interval: qL(s) = q(s/2), normalised, and qR(s) = qL(s + 1). */
+void SOLVER_FN(halves)(const realW *q, realW *left, realW *right)
+{
+    realW scale = 1;
+    UNROLL for (int k = 0; k <= DEG; ++k, scale *= (real)0.5) left[k] = q[k] * scale;
+    SOLVER_FN(normalize_by_power_of_two)(left);
+    UNROLL for (int k = 0; k <= DEG; ++k) right[k] = left[k];
+    SOLVER_FN(taylor_shift1)(right);
+}
+
+#if STACK_PATH
+/* In the lanes of m: q on [pos, pos + 1] x 2^-level, rebuilt from q on (0, 1) (`first`) by the
+ * level bisections that reach it, the search's own (the comparisons of pos x 2^-level, a multiple of
+ * 2^-level, with each midpoint are exact). */
+void SOLVER_FN(replay)(const realW *first, realW *q, realW pos, intW level, maskW m)
+{
+    if (!ANY(m)) return;
+    realW cur[DEG + 1], start = 0;
+    const realW lo = pos * half_power(level);
+    UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = first[k];
+    for (int l = 0; l < MAXDEPTH; ++l) {
+        const maskW step = m && level > l;
+        if (!ANY(step)) break;
+        realW left[DEG + 1], right[DEG + 1];
+        SOLVER_FN(halves)(cur, left, right);
+        const realW middle = start + half_power((intW)(l + 1));
+        const maskW to_right = step && lo >= middle, to_left = step && !to_right;
+        UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = SELECT(SELECT(cur[k], left[k], to_left), right[k], to_right);
+        start = SELECT(start, middle, to_right);
+    }
+    UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], cur[k], m);
+}
+#endif
+
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
  * (a multiple root: tangent rays, singular points) is reported at its midpoint. Rounding often hides
  * a double root from Descartes' rule (a complex pair a hair off the axis, or two real roots too close
@@ -59,6 +94,10 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
 
     UNROLL for (int k = 0; k <= DEG; ++k) q[k] = a[k];
     SOLVER_FN(normalize_by_power_of_two)(q);
+#if STACK_PATH
+    realW first[DEG + 1];
+    UNROLL for (int k = 0; k <= DEG; ++k) first[k] = q[k];
+#endif
     const maskW at_one = horner_lanes(q, DEG, 1) == 0 && q[0] != 0 && SOLVER_FN(descartes_variations)(q) == 0;
     realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
     maskW active = !at_one; /* lanes without their answer */
@@ -87,18 +126,21 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
         /* Bisect: continue in the left half, keep the right half for later. */
         const maskW bisect = active && v > 1;
         if (ANY(bisect)) {
-            realW left[DEG + 1], right[DEG + 1], scale = 1;
-            UNROLL for (int k = 0; k <= DEG; ++k, scale *= (real)0.5) left[k] = q[k] * scale;
-            SOLVER_FN(normalize_by_power_of_two)(left);
-            UNROLL for (int k = 0; k <= DEG; ++k) right[k] = left[k];
-            SOLVER_FN(taylor_shift1)(right);
+            realW left[DEG + 1], right[DEG + 1];
+            SOLVER_FN(halves)(q, left, right);
             push_RealStack(&stack, bisect, &top, right, DEG, 2 * pos + 1, level + 1);
             UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], bisect);
             pos = SELECT(pos, 2 * pos, bisect);
             level = SELECT(level, level + 1, bisect);
         }
         /* No root here: the next right half, or none left. */
+#if STACK_PATH
+        const maskW popped = active && !bisect && top > 0;
+#endif
         active = next_from_RealStack(&stack, active, !bisect, &top, q, DEG, &pos, &level);
+#if STACK_PATH
+        SOLVER_FN(replay)(first, q, pos, level, popped);
+#endif
     }
     return result;
 }

@@ -9,7 +9,7 @@ import pytest
 
 import algcl
 from algcl.errors import AlgclError
-from algcl.program import TILES, Program, build, platform_of
+from algcl.program import TILES, Program, build, device_has_double, platform_of
 
 
 def test_rays_past_the_last_whole_packet(device, packet_width):
@@ -163,3 +163,47 @@ def test_cos_third_acos_error_bound(request, device, lanes, precision):
     else:
         assert error.max() <= 1.5e-7, error.max()
     assert c[-2] == 0.5
+
+
+@pytest.mark.parametrize("solver", ["bernstein", "descartes"])
+@pytest.mark.parametrize("name", ["sphere", "torus", "kummer", "barth-sextic", "chmutov-16"])
+def test_a_stack_of_positions_gives_the_same_bits(name, solver, device, context, packet_width):
+    """The isolators' stacks of positions only (`Program.stack_path`, a GPU's choice) rebuild each
+    waiting interval by the search's own bisections: every t is the stack of coefficients' bit for
+    bit, for rays from inside, near and far, tangent and grazing, in float and double, and a
+    program's stack is its device's choice unless asked for."""
+    scene = algcl.load(name)
+    rng = np.random.default_rng(len(name))
+    o = np.concatenate([rng.normal(size=(300, 3)) * 0.5, rng.normal(size=(300, 3)) * 4,
+                        rng.normal(size=(100, 3)) * 300])
+    d = np.concatenate([rng.normal(size=(600, 3)), -o[600:] + rng.normal(size=(100, 3))])
+    d[:50] = np.cross(o[:50], [0, 0, 1])  # sideways from a point near the centre
+    for precision in ("float", "double"):
+        if precision == "double" and not device_has_double(context):
+            continue
+        args = dict(solver=solver, precision=precision, lanes=packet_width, device=device)
+        copies = scene.intersect(o, d, stack_path=False, **args)
+        path = scene.intersect(o, d, stack_path=True, **args)
+        assert np.isfinite(copies).sum() > 50
+        np.testing.assert_array_equal(path, copies)
+    assert "STACK_PATH" not in scene.render_program(lanes=1, stack_path=False).defines()
+    assert scene.render_program(lanes=1, stack_path=True).defines()["STACK_PATH"] == 1
+    with pytest.raises(AlgclError, match="stack_path must be"):
+        scene.intersect(o[:1], d[:1], stack_path="yes")
+
+
+
+@pytest.mark.parametrize("solver", ["bernstein", "descartes", "sturm", "closed"])
+def test_work_items_whose_searches_end_first_leave_the_others_be(solver, device, packet_width):
+    """A work-group's work-items search for as long as their own rays need: packets of rays from
+    outside a sphere (two roots, found after bisections) followed in the same work-groups by packets
+    from its centre (one root, found at once) get t = 4 and t = 1 alike, in either order. (PoCL's
+    implicit loop barriers ended every work-item's search with the group's last one: `PLATFORMS`.)"""
+    scene = algcl.load("sphere")
+    k = 64 * packet_width  # a work-group's rays at most
+    outside, centre = ([0, 0, -5], [0, 0, 1]), ([0, 0, 0], [1, 0, 0])
+    for first, then, want in ((outside, centre, (4.0, 1.0)), (centre, outside, (1.0, 4.0))):
+        o = [first[0]] * (k // 2) + [then[0]] * (k - k // 2)
+        d = [first[1]] * (k // 2) + [then[1]] * (k - k // 2)
+        t = scene.intersect(o, d, solver=solver, lanes=packet_width, device=device)
+        np.testing.assert_allclose(t, [want[0]] * (k // 2) + [want[1]] * (k - k // 2), rtol=1e-12)
