@@ -16,24 +16,42 @@ void normal_colours(const realW *nrm, realW *colour)
 }
 #endif
 
-/* One ray from the eye through the image point (u, v): its colour (rgb), the distance to its first
- * hit (INFINITY on a miss) and the unit normal there, in the flat, facing the viewer. */
-void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, realW *nrm)
+/* The ray from the eye through the image point (u, v): its origin o and direction d. */
+void camera_ray(const Scene *s, realW u, realW v, realW *o, realW *d)
 {
     const bool perspective = s->camera[CAM_PERSPECTIVE] != 0;
-    realW o[N], d[N];
     UNROLL for (int i = 0; i < N; ++i) {
         realW q = s->camera[CAM_R + i] + u * s->camera[CAM_U + i] + v * s->camera[CAM_V + i];
         o[i] = perspective ? (realW)s->camera[CAM_E + i] : q;
         d[i] = perspective ? q - s->camera[CAM_E + i] : (realW)s->camera[CAM_D + i];
     }
-    realW t0, t1, t = INFINITY;
-    intW part = 0;
-    const maskW inside = clip_ray(s, o, d, &t0, &t1);
+}
+
+/* The image point (u, v) of pixel (px, py) of a width x height image, at the pixel's centre. */
+void pixel_point(realW px, realW py, int width, int height, realW *u, realW *v)
+{
+    *u = (2 * (px + (real)0.5)) / width - 1;
+    *v = 1 - (2 * (py + (real)0.5)) / height;
+}
+
+/* The first hit t of the ray o + t d in its clip interval (t0, t1] (INFINITY where there is none,
+ * or where the ray misses the clip region: `inside` false), *part the factor hit. */
+realW primary_hit(const Scene *s, const realW *o, const realW *d, realW t0, realW t1, maskW inside, intW *part)
+{
+    realW t = INFINITY;
     /* A packet whose rays all miss the clip region solves nothing. */
     if (ANY(inside))
         t = SELECT(t, first_hit_in_pieces(o, d, t0, SELECT(t0, t1, inside), s->prm, s->tol, RENDER_PIECES,
-                                          &part), inside);
+                                          part), inside);
+    return t;
+}
+
+/* A primary ray o + t d whose first hit is t (INFINITY on a miss) on factor *part*, in its clip
+ * interval (t0, t1] (`inside`: whether it meets the clip region): its colour (rgb), the distance to
+ * the hit (INFINITY on a miss) and the unit normal there, in the flat, facing the viewer. */
+void shade_primary(const Scene *s, const realW *o, const realW *d, realW t, intW part, realW t0, realW t1,
+                   maskW inside, realW *rgb, realW *dist, realW *nrm)
+{
     *dist = t * sqrt(dot_lanes(d, d));
     UNROLL for (int k = 0; k < 3; ++k) nrm[k] = 0;
 #if MODE_SHADED
@@ -85,6 +103,18 @@ void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, real
 #endif
 }
 
+/* One ray from the eye through the image point (u, v): its colour (rgb), the distance to its first
+ * hit (INFINITY on a miss) and the unit normal there, in the flat, facing the viewer. */
+void primary_ray(const Scene *s, realW u, realW v, realW *rgb, realW *dist, realW *nrm)
+{
+    realW o[N], d[N], t0, t1;
+    intW part = 0;
+    camera_ray(s, u, v, o, d);
+    const maskW inside = clip_ray(s, o, d, &t0, &t1);
+    const realW t = primary_hit(s, o, d, t0, t1, inside, &part);
+    shade_primary(s, o, d, t, part, t0, t1, inside, rgb, dist, nrm);
+}
+
 #if SUPERSAMPLE
 /* A number in [0, 1) from a pixel and a sample number: a fixed integer hash, so a render repeats. */
 realW jitter(uintW px, uintW py, uint k)
@@ -123,6 +153,22 @@ realW supersample(const Scene *s, uintW px, uintW py, int width, int height, rea
 }
 #endif
 
+/* A tile's pixels into this band's buffers: the tile at column x0, row y0 of the band that starts
+ * at image row row0; lane i is pixel (x0 + i % TILE_X, y0 + i / TILE_X) of the band. */
+void write_tile(int width, int height, int row0, int x0, int y0, const realW *rgb, realW coverage, realW dist,
+                const realW *nrm, __global float *rgba, __global float *depth, __global float *normal)
+{
+    UNROLL for (int i = 0; i < LANES; ++i) {
+        const int x = x0 + i % TILE_X, y = y0 + i / TILE_X;
+        if (x >= width || row0 + y >= height) continue; /* a tile cut by the image's edge */
+        const size_t pixel = (size_t)y * width + x; /* within this band's buffers */
+        UNROLL for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)LANE(rgb[c], i);
+        rgba[4 * pixel + 3] = (float)LANE(coverage, i);
+        depth[pixel] = (float)LANE(dist, i);
+        UNROLL for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)LANE(nrm[c], i);
+    }
+}
+
 __kernel void render(int width, int height, int row0, __global const real *camera,
                      __global const real *prm, real tol, __global const real *lights,
                      __global const real *material, __global const real *planes,
@@ -140,18 +186,11 @@ __kernel void render(int width, int height, int row0, __global const real *camer
                                        &dist, nrm);
 #endif
 #if !SUPERSAMPLE
-    const realW u = (2 * (x0 + TO_REALW(LANE_INDEX % TILE_X) + (real)0.5)) / width - 1;
-    const realW v = 1 - (2 * (row0 + y0 + TO_REALW(LANE_INDEX / TILE_X) + (real)0.5)) / height;
+    realW u, v;
+    pixel_point(x0 + TO_REALW(LANE_INDEX % TILE_X), row0 + y0 + TO_REALW(LANE_INDEX / TILE_X), width, height,
+                &u, &v);
     primary_ray(&s, u, v, rgb, &dist, nrm);
     const realW coverage = SELECT((realW)0, (realW)1, isfinite(dist));
 #endif
-    UNROLL for (int i = 0; i < LANES; ++i) {
-        const int x = x0 + i % TILE_X, y = y0 + i / TILE_X;
-        if (x >= width || row0 + y >= height) continue; /* a tile cut by the image's edge */
-        const size_t pixel = (size_t)y * width + x; /* within this band's buffers */
-        UNROLL for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)LANE(rgb[c], i);
-        rgba[4 * pixel + 3] = (float)LANE(coverage, i);
-        depth[pixel] = (float)LANE(dist, i);
-        UNROLL for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)LANE(nrm[c], i);
-    }
+    write_tile(width, height, row0, x0, y0, rgb, coverage, dist, nrm, rgba, depth, normal);
 }
