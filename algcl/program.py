@@ -41,10 +41,12 @@ DEFAULT_TOLERANCE = {"float": 1e-6, "double": 1e-12}
 MODES = ("shaded", "depth", "normals", "mask")
 CLIP_SHAPES = ("sphere", "box", "none")
 # The render pieces (kernels/*.cl), in program order; which of them a program holds: Effects.pieces.
-PIECES = ("secondary", "scene", "clip", "shade", "layers", "mirror", "render")
+PIECES = ("secondary", "scene", "clip", "shade", "layers", "mirror", "render", "predict")
 # Rays per work-item -> the tile of pixels (columns, rows) they cover: neighbouring rays of a packet
 # meet similar intervals and roots, so lanes stay in step (kernels/lanes.cl).
 TILES = {1: (1, 1), 2: (2, 1), 4: (2, 2), 8: (4, 2), 16: (4, 4)}
+# The coarse grid of a predicted render, in pixels (kernels/predict.cl's COARSE_STEP).
+COARSE_STEP = 4
 # The kernel files every program starts with, in order.
 LAYERS = ("common", "lanes", "maths", "polynomial", "lane_stack")
 # Work-items a work-group holds: at most MAX_GROUP_ITEMS, and no more than keep the group's isolator
@@ -168,6 +170,19 @@ def intersect_pieces(degree: int) -> int:
     return 1 if degree <= 4 else 4 * degree
 
 
+def predicts(surface, effects: Effects) -> bool:
+    """Whether a render of *surface* with *effects* can predict its primary roots
+    (kernels/predict.cl): one factor, one piece a chord (`render_pieces`) and one ray a pixel.
+
+    >>> from algcl import load
+    >>> barth = load("barth-sextic").surface
+    >>> predicts(barth, Effects()), predicts(barth, Effects(aa=2))
+    (True, False)
+    """
+    return (surface is not None and effects.aa == 1 and len(surface.part_degrees) == 1
+            and render_pieces(surface.max_part_degree) == 1)
+
+
 def render_pieces(degree: int) -> int:
     """How many pieces a primary ray's clipped chord is cut into (kernels/render.cl, as
     `intersect_pieces` for Scene.intersect): one up to degree 24, where the chord of the clip
@@ -203,12 +218,14 @@ class Effects:
     aa: int = 1  # aa x aa samples per pixel
     curves: int = 0  # planes whose intersection curves with the surface are drawn
     mode: str = "shaded"  # or "depth", "normals", "mask"
+    predict: bool = False  # primary roots predicted from a coarse pass and proven (kernels/predict.cl)
 
     def normalised(self) -> Effects:
         """The same render with nothing its mode does not use."""
         if self.mode == "shaded":
             return self
-        return Effects(dir_lights=0, clip=self.clip, cut_planes=self.cut_planes, aa=self.aa, mode=self.mode)
+        return Effects(dir_lights=0, clip=self.clip, cut_planes=self.cut_planes, aa=self.aa, mode=self.mode,
+                       predict=self.predict)
 
     @property
     def secondary_rays(self) -> bool:
@@ -234,7 +251,7 @@ class Effects:
     def pieces(self) -> list[str]:
         """The render pieces this program holds, in order."""
         used = {"secondary": self.secondary_rays, "shade": self.mode == "shaded", "layers": self.layers > 1,
-                "mirror": self.bounces > 0}
+                "mirror": self.bounces > 0, "predict": self.predict}
         return [name for name in PIECES if used.get(name, True)]
 
     def describe(self) -> str:

@@ -19,7 +19,7 @@ import numpy as np
 
 from .camera import Camera
 from .errors import AlgclError
-from .program import TILES, group_items, kernel
+from .program import COARSE_STEP, TILES, group_items, kernel
 
 # A band a launch, counted in primary rays (pixels x samples): big enough that launching costs little
 # against the band's work, small enough that progress shows and Ctrl-C is seen between bands.
@@ -64,15 +64,10 @@ def input_buffer(context, array: np.ndarray):
     return cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=array)
 
 
-def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_radius: float,
-                  shading: Shading, params: np.ndarray, width: int, height: int, tolerance: float,
-                  progress: bool = False, lanes: int = 1,
-                  samples: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """RGBA (H, W, 4), depth (H, W) and normals (H, W, 3), all float32; the *program* traces
-    *lanes* rays per work-item, a tile of `TILES` [lanes] pixels, and *samples* rays per pixel."""
-    import pyopencl as cl
-
-    queue = cl.CommandQueue(context)
+def render_inputs(context, dtype, camera: Camera, clip_centre, clip_radius: float, shading: Shading,
+                  params: np.ndarray, width: int, height: int) -> list:
+    """The render kernels' input buffers, in their order: camera, parameters, lights, material, planes
+    (kernels/scene.cl's layouts)."""
     n = len(camera.R)
     box = shading.box if shading.box is not None else [clip_radius] * n
     cam = np.concatenate([camera.R, camera.U, camera.V, camera.E, camera.D, clip_centre,
@@ -87,6 +82,50 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     along = float(np.linalg.norm(np.subtract(clip_centre, eye))) if camera.perspective else float(
         np.subtract(clip_centre, eye) @ forward)
     material = shading.material() + [2 / width, 2 / height, along - clip_radius, along + clip_radius]
+    # (OpenCL has no empty buffers: a scene without lights or planes passes one unused value.)
+    return [input_buffer(context, np.array(np.ravel(a) if len(a) else [0.0], dtype))
+            for a in (cam, params, lights, material, planes)]
+
+
+def coarse_count(size: int) -> int:
+    """Points of the coarse grid along a side of *size* pixels (kernels/predict.cl's coarse_count):
+    every `COARSE_STEP`-th pixel from the first, and the last.
+
+    >>> coarse_count(1024), coarse_count(1021), coarse_count(1)
+    (257, 256, 1)
+    """
+    return (size - 1 + COARSE_STEP - 1) // COARSE_STEP + 1
+
+
+def coarse_pass(queue, context, program, dtype, inputs: list, width: int, height: int, tolerance: float,
+                lanes: int):
+    """Pass one of a predicted render (kernels/predict.cl's coarse_hits): the first hit of every
+    coarse pixel's ray, by the full solver. Returns the device buffer of coarse points (row-major,
+    `coarse_count` of each side) and the counts (nx, ny); the caller finishes the queue."""
+    import pyopencl as cl
+
+    nx, ny = coarse_count(width), coarse_count(height)
+    coarse = cl.Buffer(context, cl.mem_flags.READ_WRITE, nx * ny * np.dtype(dtype).itemsize)
+    knl = kernel(program, "coarse_hits")
+    group = group_items(program, "coarse_hits")
+    items = -(-(nx * ny) // (lanes * group)) * group
+    knl(queue, (items,), (group,), np.int32(width), np.int32(height), np.int32(nx), np.int32(ny), inputs[0],
+        inputs[1], dtype(tolerance), *inputs[2:], coarse)
+    return coarse, nx, ny
+
+
+def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_radius: float,
+                  shading: Shading, params: np.ndarray, width: int, height: int, tolerance: float,
+                  progress: bool = False, lanes: int = 1, samples: int = 1,
+                  predict: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RGBA (H, W, 4), depth (H, W) and normals (H, W, 3), all float32; the *program* traces
+    *lanes* rays per work-item, a tile of `TILES` [lanes] pixels, and *samples* rays per pixel.
+    With *predict* (a program whose `Effects` predict) the roots come from a coarse pass and proven
+    predictions (kernels/predict.cl), the same answers as without."""
+    import pyopencl as cl
+
+    queue = cl.CommandQueue(context)
+    inputs = render_inputs(context, dtype, camera, clip_centre, clip_radius, shading, params, width, height)
     _check_memory(width, height)
     rgba = np.empty((height, width, 4), np.float32)
     depth = np.empty((height, width), np.float32)
@@ -95,14 +134,20 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     # Bands are whole rows of tiles: only the image's edges cut a tile.
     tile_x, tile_y = TILES[lanes]
     rows = band_rows(width, tile_y, samples)
-    knl = kernel(program, "render")
-    group = group_items(program, "render")
+    name = "render_predicted" if predict else "render"
+    knl = kernel(program, name)
+    group = group_items(program, name)
     # Keep the input buffers referenced until the kernel is done: set_args does not.
-    # (OpenCL has no empty buffers: a scene without lights or planes passes one unused value.)
-    inputs = [input_buffer(context, np.array(np.ravel(a) if len(a) else [0.0], dtype))
-              for a in (cam, params, lights, material, planes)]
+    coarse = []
+    if predict:
+        buf, nx, ny = coarse_pass(queue, context, program, dtype, inputs, width, height, tolerance, lanes)
+        pending = np.empty(min(rows, height) * width, np.uint8)
+        pending_buf = cl.Buffer(context, cl.mem_flags.READ_WRITE | cl.mem_flags.USE_HOST_PTR, hostbuf=pending)
+        coarse = [buf, np.int32(nx), np.int32(ny), pending_buf]
+        gather = kernel(program, "render_pending")
+        gather_group = group_items(program, "render_pending")
     knl.set_args(np.int32(width), np.int32(height), np.int32(0), inputs[0], inputs[1], dtype(tolerance),
-                 *inputs[2:], None, None, None)
+                 *inputs[2:], *coarse, None, None, None)
     bands = range(0, height, rows)
     if progress:
         from tqdm import tqdm
@@ -121,6 +166,16 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
             # Work-groups of whole rows of tiles; the columns past the image's edge do nothing.
             tiles = (-(-width // (tile_x * group)) * group, -(-(band.stop - band.start) // tile_y))
             cl.enqueue_nd_range_kernel(queue, knl, tiles, (group, 1))
+            if predict:  # pass three: the rays left to the full solver, in full packets
+                count = (band.stop - band.start) * width
+                view, _ = cl.enqueue_map_buffer(queue, pending_buf, cl.map_flags.READ, 0, (count,), np.uint8)
+                pixels = np.flatnonzero(view).astype(np.int32)
+                del view
+                if len(pixels):
+                    items = -(-len(pixels) // (lanes * gather_group)) * gather_group
+                    gather(queue, (items,), (gather_group,), np.int32(width), np.int32(height),
+                           np.int32(row0), inputs[0], inputs[1], dtype(tolerance), *inputs[2:],
+                           input_buffer(context, pixels), np.int32(len(pixels)), *out)
             for host, buf in zip((rgba, depth, normal), out):
                 shape = host[band].shape
                 view, _ = cl.enqueue_map_buffer(queue, buf, cl.map_flags.READ, 0, shape, host.dtype)
@@ -131,6 +186,39 @@ def render_pixels(context, program, dtype, camera: Camera, clip_centre, clip_rad
     finally:
         queue.finish()  # a Ctrl-C between bands leaves no kernel running
     return rgba, depth, normal
+
+
+def primary_hits(context, program, dtype, camera: Camera, clip_centre, clip_radius: float, shading: Shading,
+                 params: np.ndarray, width: int, height: int, tolerance: float, lanes: int = 1,
+                 predict: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Each pixel's first hit t along its primary ray (H, W) in the program's precision, as float64
+    (inf on a miss), and how it was found (H, W) int8: 0 a coarse pixel, 1 a proven prediction, 2
+    the full solver after a failed proof, 3 the full solver unpredicted, 4 outside the clip region
+    (kernels/predict.cl's STAGE_ names). Without *predict*, the full solver on every ray (2 or 4).
+    The *program* must hold the predict piece (`Effects` predict)."""
+    import pyopencl as cl
+
+    queue = cl.CommandQueue(context)
+    inputs = render_inputs(context, dtype, camera, clip_centre, clip_radius, shading, params, width, height)
+    if predict:
+        coarse, nx, ny = coarse_pass(queue, context, program, dtype, inputs, width, height, tolerance, lanes)
+    else:  # an unused buffer
+        coarse, nx, ny = input_buffer(context, np.zeros(1, dtype)), 1, 1
+    t = np.empty((height, width), dtype)
+    stage = np.empty((height, width), np.int32)
+    t_buf = cl.Buffer(context, cl.mem_flags.WRITE_ONLY, t.nbytes)
+    stage_buf = cl.Buffer(context, cl.mem_flags.WRITE_ONLY, stage.nbytes)
+    tile_x, tile_y = TILES[lanes]
+    knl = kernel(program, "primary_hits")
+    group = group_items(program, "primary_hits")
+    tiles = (-(-width // (tile_x * group)) * group, -(-height // tile_y))
+    knl(queue, tiles, (group, 1), np.int32(width), np.int32(height), np.int32(0), inputs[0], inputs[1],
+        dtype(tolerance), *inputs[2:], coarse, np.int32(nx), np.int32(ny), np.int32(predict), t_buf,
+        stage_buf)
+    cl.enqueue_copy(queue, t, t_buf)
+    cl.enqueue_copy(queue, stage, stage_buf)
+    queue.finish()
+    return t.astype(np.float64), stage.astype(np.int8)
 
 
 def _towards_in_flat(basis, towards) -> list[float]:

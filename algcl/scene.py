@@ -11,6 +11,7 @@ and checked by `algcl.view`, its parameters by `algcl.params`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import warnings
@@ -29,14 +30,28 @@ from .errors import AlgclError
 from .image import Image
 from .params import declared_defaults, parameter_value
 from .parse import SurfaceSource, parse_source
-from .program import TILES, Effects, Program, build, device_has_double, lanes_for, platform_of, solver_for
-from .render import Shading, band_rows, render_pixels, run_per_item
+from .program import (
+    TILES,
+    Effects,
+    Program,
+    build,
+    device_has_double,
+    lanes_for,
+    platform_of,
+    predicts,
+    solver_for,
+)
+from .render import Shading, band_rows, primary_hits, render_pixels, run_per_item
 from .sources import shipped_surfaces as shipped_surfaces
 from .sources import source_at
 from .view import DEFAULTS as DEFAULTS
 from .view import VIEW_OVERRIDES, ViewSettings, check_file
 
-RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes", "contract")
+# Whether renders predict their primary roots unless told (render(predict=...)): measured slower or
+# no faster on this machine (docs/performance.md, "Predicted primary roots").
+PREDICT_DEFAULT = False
+RUN_OVERRIDES = ("params", "solver", "precision", "tolerance", "device", "progress", "lanes", "contract",
+                 "predict")
 # The highest degree (of P's largest irreducible factor, what a root finder sees) that float renders
 # without visible loss: in docs/accuracy.md's figures float's image error is at most 0.02% of the
 # pixels through degree 6 (Steiner, Kummer, the cusp, Barth's sextic), and 1.1% at degree 8
@@ -189,8 +204,16 @@ class Scene:
         return self._view_settings(overrides).camera(width, height)
 
     def _settings(self, camera: Camera, overrides: dict) -> tuple[Effects, Shading]:
-        """What the program holds (compile-time) and what it renders with (kernel arguments)."""
-        return self._view_settings(overrides).effects_and_shading(camera)
+        """What the program holds (compile-time) and what it renders with (kernel arguments); the
+        effects predict primary roots (kernels/predict.cl) where ``predict`` (default
+        `PREDICT_DEFAULT`) asks and the render can (`algcl.program.predicts`)."""
+        effects, shading = self._view_settings(overrides).effects_and_shading(camera)
+        predict = overrides.get("predict", PREDICT_DEFAULT)
+        if not isinstance(predict, bool):
+            raise AlgclError(f"predict must be True or False, not {predict!r}")
+        if predict and predicts(self.surface, effects):
+            effects = dataclasses.replace(effects, predict=True)
+        return effects, shading
 
     def render(self, width: int = 512, height: int = 512, **overrides: Any) -> Image:
         """Render the surface; *overrides* replace view settings (``eye``, ``fov``, ``clip``, ...,
@@ -229,18 +252,47 @@ class Scene:
         progress = bool(overrides.get("progress")) and height > band_rows(width, TILES[lanes][1], samples)
         start = time.perf_counter()
         rgba, depth, normal = render_pixels(context, program, dtype, camera, centre, radius, shading,
-                                            params, width, height, tolerance, progress, lanes, samples)
+                                            params, width, height, tolerance, progress, lanes, samples,
+                                            effects.predict)
         elapsed = time.perf_counter() - start
         metadata = {
             "equation": self.source.text, "file": self.source.filename,
             "parameters": ", ".join(f"{k}={v:g}" for k, v in zip(self.surface.params, params)),
             "solver": solver, "precision": precision, "tolerance": f"{tolerance:g}",
             "device": context.devices[0].name.strip(), "render_seconds": f"{elapsed:.4f}",
-            "effects": effects.describe(), "lanes": str(lanes),
+            "effects": effects.describe(), "lanes": str(lanes), "predict": "on" if effects.predict else "off",
         }
         # A missed sample shows the background in the shaded mode, black in the others.
         background = shading.background if effects.mode == "shaded" else (0.0, 0.0, 0.0)
         return Image(rgba, depth, normal, metadata, tuple(background))
+
+    def primary_hits(self, width: int = 512, height: int = 512,
+                     **overrides: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Each pixel's first hit t along its primary ray, in the render's precision (not the
+        picture's float32 distance), inf on a miss, and the stage that found it (0 a coarse pixel,
+        1 a proven prediction, 2 the full solver after a failed proof, 3 the full solver with no
+        prediction, 4 outside the clip region); with ``predict=False`` the full solver everywhere.
+        The render's *overrides*; only for a render that can predict (`algcl.program.predicts`).
+
+        >>> t, stage = load("barth-sextic").primary_hits(16, 16)
+        >>> t.shape, sorted(set(stage.ravel().tolist())) <= [0, 1, 2, 3, 4]
+        ((16, 16), True)
+        """
+        predict = overrides.pop("predict", True)
+        if not isinstance(predict, bool):
+            raise AlgclError(f"predict must be True or False, not {predict!r}")
+        params = self._param_vector(overrides.get("params"))
+        camera, centre, radius = self.camera(width, height, overrides)
+        effects, shading = self._settings(camera, {**overrides, "predict": True})
+        if not effects.predict:
+            raise AlgclError("this render cannot predict its roots: it needs one factor, one ray a pixel "
+                             "and a degree whose chord is one piece")
+        context, program, _, precision, lanes = self._program(
+            self.view("solver", overrides), self.view("precision", overrides), overrides.get("device"),
+            effects, overrides.get("lanes"), overrides.get("contract", True))
+        dtype = np.float64 if precision == "double" else np.float32
+        return primary_hits(context, program, dtype, camera, centre, radius, shading, params, width, height,
+                            self._tolerance(overrides, precision), lanes, predict)
 
     def sweep(self, name: str, values: Iterable[float], width: int = 256, height: int = 256, *,
               client: Any = None, **overrides: Any) -> list[Image]:
