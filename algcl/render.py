@@ -192,9 +192,10 @@ def primary_hits(context, program, dtype, camera: Camera, clip_centre, clip_radi
                  params: np.ndarray, width: int, height: int, tolerance: float, lanes: int = 1,
                  predict: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Each pixel's first hit t along its primary ray (H, W) in the program's precision, as float64
-    (inf on a miss), and how it was found (H, W) int8: 0 a coarse pixel, 1 a proven prediction, 2
-    the full solver after a failed proof, 3 the full solver unpredicted, 4 outside the clip region
-    (kernels/predict.cl's STAGE_ names). Without *predict*, the full solver on every ray (2 or 4).
+    (inf on a miss), and how it was found (H, W) int8: 0 a coarse pixel, 1 a proven predicted hit,
+    2 the full solver after a failed proof, 3 the full solver unpredicted, 4 outside the clip
+    region, 5 a proven predicted miss (kernels/predict.cl's STAGE_ names). Without *predict*, the
+    full solver on every ray (2 or 4).
     The *program* must hold the predict piece (`Effects` predict)."""
     import pyopencl as cl
 

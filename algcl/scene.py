@@ -270,12 +270,13 @@ class Scene:
                      **overrides: Any) -> tuple[np.ndarray, np.ndarray]:
         """Each pixel's first hit t along its primary ray, in the render's precision (not the
         picture's float32 distance), inf on a miss, and the stage that found it (0 a coarse pixel,
-        1 a proven prediction, 2 the full solver after a failed proof, 3 the full solver with no
-        prediction, 4 outside the clip region); with ``predict=False`` the full solver everywhere.
+        1 a proven predicted hit, 2 the full solver after a failed proof, 3 the full solver with no
+        prediction, 4 outside the clip region, 5 a proven predicted miss); with ``predict=False``
+        the full solver everywhere.
         The render's *overrides*; only for a render that can predict (`algcl.program.predicts`).
 
         >>> t, stage = load("barth-sextic").primary_hits(16, 16)
-        >>> t.shape, sorted(set(stage.ravel().tolist())) <= [0, 1, 2, 3, 4]
+        >>> t.shape, set(stage.ravel().tolist()) <= {0, 1, 2, 3, 4, 5}
         ((16, 16), True)
         """
         predict = overrides.pop("predict", True)

@@ -1,5 +1,6 @@
-/* Primary rays whose first root is predicted from neighbouring pixels, then proven (the program's
- * PREDICT switch; algcl/render.py runs the two passes). Lane-generic (kernels/lanes.cl).
+/* Primary rays whose first root is predicted from neighbouring pixels, then proven: in the render
+ * programs whose Effects predict (render(predict=True)); algcl/render.py runs the three passes.
+ * Lane-generic (kernels/lanes.cl).
  *
  * Pass one (coarse_hits): the full solver on the coarse grid, every COARSE_STEP-th pixel of every
  * COARSE_STEP-th row plus the last column and row. Pass two (render_predicted): a coarse pixel takes
