@@ -218,8 +218,10 @@ class Scene:
     def render(self, width: int = 512, height: int = 512, **overrides: Any) -> Image:
         """Render the surface; *overrides* replace view settings (``eye``, ``fov``, ``clip``, ...,
         the effects ``shadows``, ``aa``, ``mode``, ...: see docs/eq-format.md) or set ``params``
-        (a dict), ``solver``, ``precision``, ``tolerance``, ``device``, ``progress``, ``lanes`` and
-        ``contract`` (False: no fused multiply-adds, as `intersect`). ``lights``
+        (a dict), ``solver``, ``precision``, ``tolerance``, ``device``, ``progress``, ``lanes``,
+        ``contract`` (False: no fused multiply-adds, as `intersect`) and ``predict`` (True: primary
+        roots predicted from a coarse pass and proven, the same answers: kernels/predict.cl; default
+        `PREDICT_DEFAULT`, off: no faster on this machine, docs/performance.md). ``lights``
         is a list of direction vectors or dicts such as ``{"point": (2, 0, 3), "colour": (1, 1, 1)}``;
         ``cuts`` and ``curves`` are lists of planes (n, c) meaning n.x = c.
 

@@ -45,7 +45,7 @@ def test_predicted_render_is_the_plain_render(name, view, device):
     float32 rounding of a root that differs within the tolerance."""
     scene = algcl.load(name)
     plain = scene.render(SIZE, SIZE, predict=False, device=device, **view)
-    predicted = scene.render(SIZE, SIZE, device=device, **view)
+    predicted = scene.render(SIZE, SIZE, predict=True, device=device, **view)
     assert plain.metadata["predict"] == "off" and predicted.metadata["predict"] == "on"
     np.testing.assert_array_equal(predicted.hits, plain.hits)
     np.testing.assert_allclose(predicted.depth[plain.hits], plain.depth[plain.hits], rtol=1e-6)
@@ -70,7 +70,7 @@ def test_prediction_needs_one_factor_and_one_ray_a_pixel():
     assert not predicts(two_factors.surface, Effects())
     with pytest.raises(AlgclError, match="cannot predict"):
         two_factors.primary_hits(8, 8)
-    assert two_factors.render(8, 8).metadata["predict"] == "off"
+    assert two_factors.render(8, 8, predict=True).metadata["predict"] == "off"
     with pytest.raises(AlgclError, match="predict must be True or False"):
         barth.render(8, 8, predict="yes")
 
