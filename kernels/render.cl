@@ -186,9 +186,8 @@ __kernel void render(int width, int height, int row0, __global const real *camer
                                        &dist, nrm);
 #endif
 #if !SUPERSAMPLE
-    realW u, v;
-    pixel_point(x0 + TO_REALW(LANE_INDEX % TILE_X), row0 + y0 + TO_REALW(LANE_INDEX / TILE_X), width, height,
-                &u, &v);
+    realW u, v, px = x0 + TO_REALW(LANE_INDEX % TILE_X), py = row0 + y0 + TO_REALW(LANE_INDEX / TILE_X);
+    pixel_point(px, py, width, height, &u, &v);
     primary_ray(&s, u, v, rgb, &dist, nrm);
     const realW coverage = SELECT((realW)0, (realW)1, isfinite(dist));
 #endif
