@@ -164,3 +164,15 @@ def test_misses_are_proven_only_beyond_the_rounding_bound(prove):
                             (quartic([], (0.3, 1e-8)) + far_pair, 1.0, window),
                             (quartic([0.999, 3.0], (0.5, 0.2)), 1.0, window)])
     assert excluded.tolist() == [True, True, False, False]
+
+
+def test_a_predicted_render_in_bands_is_the_plain_render(monkeypatch, device):
+    """Bands of a few rows each (the pending pixels of each band are its own): the same picture."""
+    import algcl.render
+
+    scene = algcl.load("barth-sextic")
+    plain = scene.render(96, 90, predict=False, device=device)
+    monkeypatch.setattr(algcl.render, "RAYS_PER_LAUNCH", 96 * 6)  # bands of 6 rows
+    predicted = scene.render(96, 90, predict=True, device=device)
+    np.testing.assert_array_equal(predicted.hits, plain.hits)
+    np.testing.assert_allclose(predicted.rgba, plain.rgba, atol=1e-5)
