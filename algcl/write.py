@@ -10,6 +10,8 @@ this module makes it `Image`'s writer (`Image.save`, `Image._repr_png_`).
 
 from __future__ import annotations
 
+import functools
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -36,11 +38,93 @@ def _oiio():
     return oiio
 
 
-def srgb_bytes(linear: np.ndarray) -> np.ndarray:
-    """Linear values in [0, 1] encoded as 8-bit sRGB."""
-    c = np.clip(linear, 0.0, 1.0)
+def srgb_formula(linear: np.ndarray) -> np.ndarray:
+    """Linear values in [0, 1] encoded as 8-bit sRGB by the sRGB formula itself, in float64: the
+    definition that `srgb_bytes` computes faster (NaN is left to the platform's cast; float32
+    values are converted first, not encoded in float32).
+
+    >>> srgb_formula(np.array([0.0, 0.5, 1.0])).tolist()
+    [0, 188, 255]
+    """
+    c = np.clip(np.asarray(linear, np.float64), 0.0, 1.0)
     encoded = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
     return np.round(encoded * 255).astype(np.uint8)
+
+
+# srgb_bytes' buckets: [0, 1] cut into this many equal parts. A power of two, so that c * SRGB_BUCKETS
+# is exact and a value falls in the bucket its real value does; at most 1/3.3e-4 = 3294 (the closest
+# two thresholds of srgb_formula are 3.035e-4 apart, at the bottom of its linear part), so that no
+# bucket holds two thresholds.
+SRGB_BUCKETS = 4096
+
+
+@functools.cache
+def srgb_thresholds() -> np.ndarray:
+    """The 255 thresholds of `srgb_formula`: element k - 1 is the least float64 in [0, 1] that it
+    encodes as k or more (found by bisection on the floats' bit patterns, which sort as the floats
+    do). The bisection needs the formula non-decreasing: it is, around every threshold
+    (tests/test_srgb.py) and over every float32 in [0, 1] (tests/test_srgb.py's slow test).
+
+    >>> t = srgb_thresholds()[187:188]
+    >>> srgb_formula(t).tolist(), srgb_formula(np.nextafter(t, 0)).tolist()
+    ([188], [187])
+    """
+    wanted = np.arange(1, 256)
+    low = np.zeros(255, np.int64)  # encodes below k
+    high = np.full(255, np.array(1.0).view(np.int64))  # encodes as k or more
+    while np.any(high - low > 1):
+        mid = low + (high - low) // 2
+        reached = srgb_formula(mid.view(np.float64)) >= wanted
+        high, low = np.where(reached, mid, high), np.where(reached, low, mid)
+    return high.view(np.float64)
+
+
+# srgb_bytes works through its input this many values at a time, so that its temporary arrays stay
+# in the processor's cache.
+SRGB_CHUNK = 1 << 16
+
+
+@functools.cache
+def _srgb_buckets() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per bucket i of `SRGB_BUCKETS` (and i = SRGB_BUCKETS, for 1.0): the byte at its start,
+    i / SRGB_BUCKETS; the one threshold that may follow within it (+inf past the last); and that
+    threshold rounded up to float32, which a float32 value reaches exactly when it reaches the
+    threshold."""
+    thresholds = srgb_thresholds()
+    if np.diff(thresholds).min() <= 1 / SRGB_BUCKETS:
+        raise AssertionError("SRGB_BUCKETS puts two sRGB thresholds in one bucket")
+    start = np.searchsorted(thresholds, np.arange(SRGB_BUCKETS + 1) / SRGB_BUCKETS, side="right")
+    following = np.append(thresholds, np.inf)[start]
+    single = following.astype(np.float32)
+    single = np.where(single < following, np.nextafter(single, np.float32(np.inf)), single)
+    return start.astype(np.uint8), following, single
+
+
+def srgb_bytes(linear: np.ndarray) -> np.ndarray:
+    """Linear values in [0, 1] encoded as 8-bit sRGB: the bytes of `srgb_formula`, correctly rounded,
+    from its thresholds (`srgb_thresholds`) through a table of `SRGB_BUCKETS` buckets (a value's
+    bucket gives the byte at its start and the one threshold that may follow in it), without a power
+    per value. Below 0 is 0, above 1 is 255, NaN is 0. float32 values are taken as they are (each
+    is a float64 exactly).
+
+    >>> srgb_bytes(np.array([0.0, 0.5, 1.0])).tolist()
+    [0, 188, 255]
+    """
+    start, following, single = _srgb_buckets()
+    linear = np.asarray(linear)
+    if linear.dtype == np.float32:
+        following = single
+    shaped = linear.reshape(1) if linear.ndim == 0 else linear
+    out = np.empty(shaped.shape, np.uint8)
+    rows = max(1, SRGB_CHUNK // max(1, math.prod(shaped.shape[1:])))  # leading indices per chunk
+    for r in range(0, shaped.shape[0], rows):
+        c = np.fmax(shaped[r:r + rows], 0.0)  # fmax and fmin take NaN to the bound
+        np.fmin(c, 1.0, out=c)
+        i = (c * SRGB_BUCKETS).astype(np.int32)
+        part = out[r:r + rows]
+        np.take(start, i, out=part)
+        part += c >= following[i]
+    return out.reshape(linear.shape)
 
 
 def publish(tmp: str, path: str | Path) -> None:
@@ -147,6 +231,11 @@ def colour_and_alpha(image: Image, alpha: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _pixels_and_spec(image: Image, suffix: str, alpha: str):
     oiio = _oiio()
+    if alpha == "opaque" and suffix.lower() not in FLOAT_FORMATS:
+        # colour_and_alpha's opaque RGB is the pixels' own: encoded as they are, without a copy
+        spec = oiio.ImageSpec(image.width, image.height, 3, oiio.UINT8)
+        spec.attribute("oiio:ColorSpace", "sRGB")
+        return _with_attributes(image, suffix, alpha, srgb_bytes(image.rgba[..., :3]), spec)
     rgb, a = colour_and_alpha(image, alpha)
     if suffix.lower() in FLOAT_FORMATS:
         pixels = np.concatenate([rgb, a[..., None], image.depth[..., None], image.normal],
@@ -154,10 +243,6 @@ def _pixels_and_spec(image: Image, suffix: str, alpha: str):
         spec = oiio.ImageSpec(image.width, image.height, pixels.shape[2], oiio.FLOAT)
         spec.channelnames = ("R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z")
         spec.alpha_channel, spec.z_channel = 3, 4
-    elif alpha == "opaque":
-        pixels = srgb_bytes(rgb)
-        spec = oiio.ImageSpec(image.width, image.height, 3, oiio.UINT8)
-        spec.attribute("oiio:ColorSpace", "sRGB")
     else:  # straight: the values as they are, not divided by alpha again on the way out
         coverage = np.round(np.clip(a, 0, 1) * 255).astype(np.uint8)
         pixels = np.concatenate([srgb_bytes(rgb), coverage[..., None]], axis=2)
@@ -167,6 +252,23 @@ def _pixels_and_spec(image: Image, suffix: str, alpha: str):
         spec.attribute("oiio:UnassociatedAlpha", 1)
     if alpha == "straight" and suffix.lower() in FLOAT_FORMATS:
         spec.attribute("oiio:UnassociatedAlpha", 1)
+    return _with_attributes(image, suffix, alpha, pixels, spec)
+
+
+# How PNG files are compressed: zlib's default level (6) on rows left unfiltered (libpng's
+# PNG_FILTER_NONE). libpng's default tries every row filter on every row and keeps the best, most of
+# the encoder's time; on algcl's renders unfiltered rows encode several times faster for files of
+# about the same size (docs/performance.md, "The command-line process": the levels and filters
+# measured).
+PNG_SETTINGS = {"png:compressionLevel": 6, "png:filter": 8}
+
+
+def _with_attributes(image: Image, suffix: str, alpha: str, pixels: np.ndarray, spec):
+    """*pixels* and *spec* with the image's metadata (``algcl:*``), its alpha and, for PNG, the
+    compression (`PNG_SETTINGS`)."""
+    if suffix.lower() == ".png":
+        for key, value in PNG_SETTINGS.items():
+            spec.attribute(key, value)
     for key, value in image.metadata.items():
         spec.attribute(f"algcl:{key}", str(value))
     spec.attribute("algcl:alpha", alpha)
