@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import sys
 import time
 import warnings
@@ -236,10 +237,13 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _render(args) -> None:
+    from . import device
     from .scene import load
     from .write import check_alpha, check_writable
 
     _once(args.param)
+    if args.device is None and not os.environ.get("PYOPENCL_CTX"):
+        device.default_only()  # one frame on the default device: the platforms it needs
     check_writable(args.output)  # before the work, not after it
     alpha = check_alpha(args.output, alpha_for(args.output, args.alpha))
     began = time.perf_counter()
@@ -501,9 +505,18 @@ def main(argv: list[str] | None = None) -> int:
     # A stage of the surface compiler that runs over a second says so on stderr (not with --quiet;
     # a caller's own reporting block is kept).
     quiet = getattr(args, "quiet", False) or is_reporting()
+    from .device import EVERY_PLATFORM, DefaultMoved
+
     try:
         with contextlib.nullcontext() if quiet else reporting():
             return _run(args)
+    except DefaultMoved:
+        # The platforms left out cannot be listed in this process any more: the same command again,
+        # in this process's place, listing every platform (nothing is written before the frame).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.environ[EVERY_PLATFORM] = "1"
+        os.execv(sys.executable, [sys.executable, "-m", "algcl.cli", *args.argv])
     except AlgclError as exc:
         print(f"algcl: error: {exc}", file=sys.stderr)
         return 1

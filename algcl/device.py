@@ -9,7 +9,10 @@ one that cannot build is an `AlgclError` that names the reason and the remedy (`
 
 Intel's OpenCL CPU runtime installed as a Python package (``pip install intel-opencl-rt``) is found
 without any setting: `register_bundled_icds` names its library to the ICD loader before pyopencl first
-lists the platforms (docs/devices.md).
+lists the platforms (docs/devices.md). A process that runs on the default device only (`algcl render`
+without ``--device``) asks for that with `default_only`: where an earlier process found the default
+on one of the system's own platforms, with the same OpenCL libraries (`icd_fingerprint`), the bundled
+libraries are not loaded at all, since the default is the same device without them.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ _probed: dict[str, Probe] = {}  # probe key -> what the probe found, in this pro
 # loader directly.
 BUNDLED_ICDS = {"lib/libintelocl.so": "Intel(R) OpenCL"}
 _added_platforms: list[str] = []  # the platform names of the libraries named to the loader here
+_default_only = False  # `default_only` was called: the default may be found without bundled libraries
+_without_bundled: dict | None = None  # the remembered default this process looks for without them
 # The vendor folder the ICD loader reads when OCL_ICD_VENDORS is unset.
 SYSTEM_VENDORS = "/etc/OpenCL/vendors"
 
@@ -92,11 +97,17 @@ class DeviceInfo:
 
 
 def _cl():
+    cl = _pyopencl()
+    register_bundled_icds()
+    return cl
+
+
+def _pyopencl():
+    """pyopencl, imported (which sets ``PYOPENCL_HOME``, where its ICD loader finds its own PoCL)."""
     try:
         import pyopencl as cl
     except ImportError as exc:  # pragma: no cover - pyopencl is a dependency
         raise AlgclError(f"pyopencl is not installed ({exc}); run: pip install pyopencl") from None
-    register_bundled_icds()
     return cl
 
 
@@ -188,27 +199,31 @@ def bundled_icds(prefixes: list[str] | None = None, environ: dict | None = None)
 
 
 _registered = False
+_environ_before: dict | None = None  # os.environ as register_bundled_icds found it
 
 
-def register_bundled_icds(environ: dict | None = None, prefixes: list[str] | None = None) -> list[str]:
+def register_bundled_icds(environ: dict | None = None, prefixes: list[str] | None = None,
+                          add: bool = True) -> list[str]:
     """Append `bundled_icds` to ``OCL_ICD_FILENAMES`` (after any value of the user's), so that the ICD
     loader lists them beside the system's own ICDs; returns those added. It takes effect only
     before pyopencl first lists the platforms (the loader reads its settings once), and is done
-    once per process for `os.environ`. ``ALGCL_NO_BUNDLED_ICDS=1`` turns it off.
+    once per process for `os.environ`. ``ALGCL_NO_BUNDLED_ICDS=1`` turns it off; *add* False only
+    takes note of those a parent process named (``ALGCL_ADDED_ICDS``), adding none.
 
     >>> env = {}
     >>> register_bundled_icds(env, prefixes=["/nonexistent"]), env
     ([], {})
     """
-    global _registered
+    global _registered, _environ_before
     if environ is None:
         if _registered:
             return []
         _registered = True
         environ = os.environ
+        _environ_before = dict(os.environ)
     if environ.get("ALGCL_NO_BUNDLED_ICDS", "") not in ("", "0"):
         return []
-    added = bundled_icds(prefixes, environ)
+    added = bundled_icds(prefixes, environ) if add else []
     named = [n for n in environ.get("OCL_ICD_FILENAMES", "").split(":") if n]
     # A child process inherits the libraries its parent named (ALGCL_ADDED_ICDS lists them), and
     # lists their platforms last as the parent does, so that a "P:D" index means the same device.
@@ -220,6 +235,124 @@ def register_bundled_icds(environ: dict | None = None, prefixes: list[str] | Non
         _added_platforms.extend(BUNDLED_ICDS[relative] for path in inherited + added
                                 for relative in BUNDLED_ICDS if path.endswith("/" + relative))
     return added
+
+
+# ---- the default device without the bundled libraries ------------------------------------------------
+
+# Set (not empty, not 0): every process lists every platform, `default_only` or not.
+EVERY_PLATFORM = "ALGCL_EVERY_PLATFORM"
+
+
+class DefaultMoved(AlgclError):
+    """The default device, looked for without the bundled libraries (`default_only`), is not the one
+    an earlier process found with them: only a new process can list them now (the ICD loader reads
+    its settings once). The remembered default is forgotten, so that the next process lists every
+    platform."""
+
+
+def icd_fingerprint(environ: dict | None = None) -> str:
+    """What decides which platforms the ICD loader lists and what their devices' probes find, as far as
+    it can be told without loading them: the loader's settings (``OCL_ICD_FILENAMES``,
+    ``OCL_ICD_VENDORS``, ``PYOPENCL_HOME``, ``ALGCL_ADDED_ICDS``, ``ALGCL_NO_BUNDLED_ICDS``), the
+    ``.icd`` files read, each library they and `bundled_icds` name (its path, size and modification
+    time, a bare name looked up beside the ``.icd`` files), the processor's model and algcl's version.
+
+    >>> icd_fingerprint({"OCL_ICD_VENDORS": "/none"}) == icd_fingerprint({"OCL_ICD_VENDORS": "/none"})
+    True
+    """
+    from .version import __version__
+
+    environ = os.environ if environ is None else environ
+    settings = [f"{k}={environ.get(k, '')}" for k in ("OCL_ICD_FILENAMES", "OCL_ICD_VENDORS", "PYOPENCL_HOME",
+                                                     "ALGCL_ADDED_ICDS", "ALGCL_NO_BUNDLED_ICDS")]
+    if environ.get("OCL_ICD_VENDORS"):
+        folders = [environ["OCL_ICD_VENDORS"]]
+    else:
+        home = environ.get("PYOPENCL_HOME")
+        folders = [SYSTEM_VENDORS, *([os.path.join(home, ".libs")] if home else [])]
+    icds = [str(p) for f in folders if os.path.isdir(f) for p in sorted(Path(f).glob("*.icd"))]
+    libraries = []
+    for named in [*registered_icds(environ), *bundled_icds(environ=environ)]:
+        places = [named] if "/" in named else [os.path.join(os.path.dirname(i), named) for i in icds]
+        found = next((p for p in places if os.path.isfile(p)), None)
+        stat = os.stat(found) if found else None
+        libraries.append(f"{named}:{found}:{stat.st_size}:{stat.st_mtime_ns}" if stat else f"{named}:?")
+    return "|".join([*settings, *icds, *libraries, _processor(), f"algcl {__version__}"])
+
+
+def _processor() -> str:
+    """The processor's model as the operating system names it (Linux: /proc/cpuinfo), else its
+    architecture."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.machine()
+
+
+def default_only() -> None:
+    """Say that this process runs on the default device only (no device named, no ``PYOPENCL_CTX``;
+    `algcl render` without ``--device``): where an earlier process, with the same OpenCL libraries
+    (`icd_fingerprint`), found the default on a platform of the system's own, the bundled libraries
+    (`bundled_icds`) are not loaded and their platforms not listed in this process. The default is
+    the same device without them: they are listed after the system's platforms, so they come last
+    among the candidates (`default_candidates`). Where the default then found is another, the
+    context is refused with `DefaultMoved`. It has effect only before algcl first lists the platforms,
+    and none where ``ALGCL_EVERY_PLATFORM`` is set (not empty, not 0)."""
+    global _default_only
+    _default_only = os.environ.get(EVERY_PLATFORM, "") in ("", "0")
+
+
+def _skip_bundled() -> None:
+    """Before the first listing, in a `default_only` process: leave the bundled libraries out where a
+    remembered default allows it (`default_only`)."""
+    global _registered, _without_bundled
+    if _registered or not _default_only or os.environ.get("ALGCL_NO_BUNDLED_ICDS", "") not in ("", "0"):
+        return
+    _pyopencl()  # its settings are part of the fingerprint
+    fingerprint = icd_fingerprint()
+    name = _cache_name("default device|" + fingerprint)
+    record = cache.load("probe", name)
+    if record is None or record.get("fingerprint") != fingerprint:
+        return
+    register_bundled_icds(os.environ, add=False)  # those a parent named stay last, as they were
+    _registered = True
+    _without_bundled = dict(record, name=name)
+
+
+def _remember_default(entry: _Entry) -> None:
+    """After a listing with the bundled libraries: remember a default found on a CPU device of a
+    platform of the system's own, for `default_only` processes."""
+    if _environ_before is None or _without_bundled is not None or not _added_platforms:
+        return
+    if entry.platform.name.strip() in _added_platforms or not _is_cpu(entry):
+        return
+    fingerprint = icd_fingerprint(_environ_before)  # the settings the next process starts with
+    record = {"fingerprint": fingerprint, "platform": entry.platform.name.strip(),
+              "device": entry.device.name.strip()}
+    name = _cache_name("default device|" + fingerprint)
+    if cache.load("probe", name) != record:
+        cache.store("probe", name, record)
+
+
+def _check_without_bundled(entry: _Entry | None, failure: AlgclError | None) -> None:
+    """In a process that left the bundled libraries out: the default found must be the remembered one,
+    on a CPU device; otherwise the record is dropped and `DefaultMoved` raised."""
+    if _without_bundled is None:
+        return
+    if entry is not None and _is_cpu(entry) and entry.platform.name.strip() == _without_bundled["platform"] \
+            and entry.device.name.strip() == _without_bundled["device"]:
+        return
+    cache.store("probe", _without_bundled["name"], {})
+    found = _label(entry) if entry is not None else f"none ({failure})"
+    raise DefaultMoved(f"the default OpenCL device remembered, {_without_bundled['device']} "
+                       f"({_without_bundled['platform']}), is not the default now without the bundled "
+                       f"OpenCL libraries (found: {found}); run the command again, listing every platform")
 
 
 # ---- the devices -------------------------------------------------------------------------------------
@@ -342,6 +475,20 @@ def default_candidates(entries: list[_Entry] | None = None) -> list[_Entry]:
 
 def _default() -> _Entry:
     """The first candidate that passes its probe; an `AlgclError` naming each failure otherwise."""
+    _skip_bundled()
+    try:
+        entry = _first_working()
+    except DefaultMoved:
+        raise
+    except AlgclError as exc:
+        _check_without_bundled(None, exc)
+        raise
+    _check_without_bundled(entry, None)
+    _remember_default(entry)
+    return entry
+
+
+def _first_working() -> _Entry:
     candidates = default_candidates()
     if not candidates:
         raise AlgclError("the OpenCL platforms here have no devices; install PoCL's CPU device with: "

@@ -283,3 +283,85 @@ def test_a_child_process_numbers_the_devices_as_its_parent(tmp_path):
             for e in (fresh, inherited)]
     assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
     assert runs[0].stdout == runs[1].stdout
+
+
+# ---- a render on the default device: the bundled libraries left out where they cannot be it ------
+
+INTEL_HERE = any(os.path.isfile(os.path.join(p, "lib", "libintelocl.so")) for p in device.install_prefixes())
+
+# A child running the command line, then saying whether Intel's library was loaded.
+CLI = """
+import json, sys
+from algcl.cli import main
+status = main(sys.argv[1:])
+with open("/proc/self/maps") as f:
+    print(json.dumps({"status": status, "intel": "libintelocl" in f.read()}))
+"""
+
+
+def _cli_child(args: list[str], cwd, cache_dir) -> dict:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OCL_ICD_FILENAMES", "ALGCL_ADDED_ICDS", "PYOPENCL_CTX", device.EVERY_PLATFORM)}
+    r = subprocess.run([sys.executable, "-c", CLI, *args], cwd=cwd, capture_output=True, text=True,
+                       timeout=300, env={**env, "ALGCL_CACHE_DIR": str(cache_dir)})
+    assert r.returncode == 0, r.stderr
+    import json
+
+    # Nothing on stdout: the command ran again in the child's place (`python -m algcl.cli`).
+    return {**(json.loads(r.stdout.splitlines()[-1]) if r.stdout.strip() else {}), "stderr": r.stderr}
+
+
+def _records(cache_dir) -> list[Path]:
+    import json
+
+    return [p for p in Path(cache_dir).glob("probe-*.json") if "fingerprint" in json.loads(p.read_text())]
+
+
+def test_the_fingerprint_follows_the_libraries(tmp_path):
+    vendors = tmp_path / "vendors"
+    vendors.mkdir()
+    library = tmp_path / "libsome.so"
+    library.write_bytes(b"one")
+    (vendors / "some.icd").write_text(f"{library}\n")
+    env = {"OCL_ICD_VENDORS": str(vendors)}
+    first = device.icd_fingerprint(env)
+    assert first == device.icd_fingerprint(dict(env))
+    library.write_bytes(b"two, longer")
+    assert device.icd_fingerprint(env) != first
+    named = dict(env, OCL_ICD_FILENAMES="/opt/x/libx.so")
+    assert device.icd_fingerprint(named) != device.icd_fingerprint(env)
+
+
+@pytest.mark.skipif(not INTEL_HERE, reason="Intel's OpenCL CPU runtime is not installed in this environment")
+def test_a_default_render_leaves_the_bundled_runtime_out_once_the_default_is_known(tmp_path):
+    cache_dir = tmp_path / "cache"
+    args = ["render", "steiner", "--size", "16x16", "-o", str(tmp_path / "s.png")]
+    first = _cli_child(args, tmp_path, cache_dir)  # every platform listed: the default remembered
+    assert first["intel"] and len(_records(cache_dir)) == 1
+    second = _cli_child(args, tmp_path, cache_dir)
+    assert not second["intel"]
+    device_of = lambda r: re.search(r" on (.*)$", r["stderr"].strip()).group(1)  # noqa: E731
+    assert device_of(second) == device_of(first)
+    # A device named, or the device list: every platform, as without the record.
+    assert _cli_child([*args, "--device", "0:0"], tmp_path, cache_dir)["intel"]
+    listed = subprocess.run([sys.executable, "-m", "algcl.cli", "devices"], cwd=tmp_path, capture_output=True,
+                            text=True, timeout=300, env={**os.environ, "ALGCL_CACHE_DIR": str(cache_dir)})
+    assert "Intel(R) OpenCL" in listed.stdout, listed.stderr
+
+
+@pytest.mark.skipif(not INTEL_HERE, reason="Intel's OpenCL CPU runtime is not installed in this environment")
+def test_a_remembered_default_that_is_no_longer_the_default_means_the_command_again(tmp_path):
+    import json
+
+    cache_dir = tmp_path / "cache"
+    args = ["render", "steiner", "--size", "16x16", "-o", str(tmp_path / "s.png")]
+    first = _cli_child(args, tmp_path, cache_dir)
+    (record,) = _records(cache_dir)
+    kept = json.loads(record.read_text())
+    record.write_text(json.dumps(dict(kept, device="An imaginary CPU")))
+    (tmp_path / "s.png").unlink()
+    again = _cli_child(args, tmp_path, cache_dir)
+    assert "status" not in again  # the command ran again in the child's place, listing every platform
+    assert (tmp_path / "s.png").stat().st_size > 0
+    assert again["stderr"].split(" on ")[-1] == first["stderr"].split(" on ")[-1]
+    assert json.loads(record.read_text()) == kept  # the default found remembered again
