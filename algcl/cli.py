@@ -549,5 +549,25 @@ def _run(args) -> int:
     return 0
 
 
+def run() -> None:
+    """The ``algcl`` command's entry point: `main`, then the process ends with its status at once,
+    once its output is flushed, without the interpreter's clean-up (freeing every module, and
+    pyopencl's contexts, which waits on the OpenCL driver). Everything algcl writes is complete
+    and closed by then. Where flushing fails, or a thread of Python's other than this one is still
+    running, the interpreter ends the process as usual instead (it reports the failure, it waits
+    for the thread)."""
+    import threading
+
+    status = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BaseException:  # noqa: BLE001 - the interpreter's own ending reports it
+        sys.exit(status)
+    if any(t is not threading.main_thread() and t.is_alive() and not t.daemon for t in threading.enumerate()):
+        sys.exit(status)
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

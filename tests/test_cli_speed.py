@@ -151,3 +151,57 @@ def test_asking_for_the_compiler_output_builds_the_source(tmp_path):
     _render(tmp_path, tmp_path / "cache")
     counts = _render(tmp_path, tmp_path / "cache", ALGCL_VERBOSE="1")["counts"]
     assert counts["binary"] == 0 and counts["source"] >= 1
+
+
+# ---- the command's process ------------------------------------------------------------------------
+
+# Modules a render has no use for: the compiler's SymPy (the surface is cached), the progress bars,
+# and the other commands' modules.
+NOT_FOR_A_RENDER = ("sympy", "tqdm", "algcl.sweep", "algcl.bench", "algcl.accuracy", "algcl.certify",
+                    "algcl.notebook", "algcl.cprint", "algcl.tree_code")
+
+
+def test_a_cached_render_imports_nothing_it_does_not_need(tmp_path):
+    _render(tmp_path, tmp_path / "cache")
+    code = ("import json, sys\nfrom algcl.cli import main\n"
+            "assert main(['render', 'steiner', '--size', '24x24', '-o', 'cli.png', '--quiet']) == 0\n"
+            f"print(json.dumps([m for m in {NOT_FOR_A_RENDER!r} if m in sys.modules]))\n")
+    r = _child(code, tmp_path, tmp_path / "cache")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.splitlines()[-1]) == []
+
+
+def test_the_process_ends_with_the_command_s_status_and_all_its_output(tmp_path):
+    from algcl.sources import shipped_surfaces
+
+    env = {**os.environ, "ALGCL_CACHE_DIR": str(tmp_path / "c")}
+
+    def command(*args):
+        return subprocess.run([sys.executable, "-m", "algcl.cli", *args], cwd=tmp_path, capture_output=True,
+                              text=True, timeout=300, env=env)
+
+    done = command("render", "steiner", "--size", "24x24", "-o", "s.png")
+    assert done.returncode == 0 and (tmp_path / "s.png").stat().st_size > 0, done.stderr
+    assert done.stderr.startswith("s.png: 24x24, ")
+    failed = command("render", "no-such-surface", "-o", "s.png")
+    assert failed.returncode == 1 and failed.stderr.startswith("algcl: error: no-such-surface")
+    listed = command("surfaces")
+    assert listed.returncode == 0 and len(listed.stdout.splitlines()) == len(shipped_surfaces())
+
+
+def test_while_a_thread_runs_the_interpreter_ends_the_process(monkeypatch):
+    import threading
+
+    from algcl import cli
+
+    release = threading.Event()
+    worker = threading.Thread(target=release.wait)
+    worker.start()
+    try:
+        monkeypatch.setattr(cli, "main", lambda: 3)
+        with pytest.raises(SystemExit) as ended:
+            cli.run()  # os._exit here would end pytest itself
+        assert ended.value.code == 3
+    finally:
+        release.set()
+        worker.join()
