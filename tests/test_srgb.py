@@ -102,3 +102,73 @@ def test_every_float32_from_0_to_1():
         x = np.arange(first, min(first + step, end), dtype=np.uint32).view(np.float32)
         mismatched = np.flatnonzero(srgb_bytes(x) != srgb_formula(x))
         assert mismatched.size == 0, f"{x[mismatched[:5]].tolist()}: bytes differ from the formula's"
+
+
+# ---- PNG: algcl's own file against OpenImageIO's ----------------------------------------------------
+
+def _chunks(path) -> list[tuple[bytes, bytes]]:
+    import struct
+
+    data, at, found = open(path, "rb").read(), 8, []
+    while at < len(data):
+        length, kind = struct.unpack(">I4s", data[at:at + 8])
+        found.append((kind, data[at + 8:at + 8 + length]))
+        at += 12 + length
+    return found
+
+
+def _read(path):
+    import OpenImageIO as oiio
+
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    found = oiio.ImageInput.open(str(path), config)
+    pixels, spec = found.read_image(format=oiio.UINT8), found.spec()
+    found.close()
+    return pixels, {a.name: a.value for a in spec.extra_attribs}, spec.nchannels
+
+
+def _oiio_png(image, path, alpha: str) -> None:
+    """*image* written by OpenImageIO with the settings algcl gives it."""
+    import OpenImageIO as oiio
+
+    from algcl.write import _pixels_and_spec
+
+    pixels, spec = _pixels_and_spec(image, ".png", alpha)
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec) and out.write_image(pixels) and out.close()
+
+
+@pytest.mark.parametrize("alpha", ["opaque", "straight"])
+@pytest.mark.parametrize("shape", [(1, 1), (3, 5), (64, 41)])
+def test_algcl_s_png_reads_as_openimageio_s(tmp_path, alpha, shape):
+    from algcl.image import Image
+
+    rng = np.random.default_rng(shape[1])
+    rgba = rng.uniform(-0.05, 1.05, (*shape, 4)).astype(np.float32)
+    rgba[..., 3] = np.clip(rgba[..., 3], 0, 1)
+    metadata = {"equation": "x² + y² - 1  # — é\n" + "z" * 2000, "file": "sphere", "parameters": "",
+                "render_seconds": "0.0123"}
+    image = Image(rgba, np.ones(shape, np.float32), np.zeros((*shape, 3), np.float32), metadata=metadata)
+    ours, theirs = tmp_path / "ours.png", tmp_path / "theirs.png"
+    image.save(str(ours), alpha)
+    _oiio_png(image, theirs, alpha)
+    assert [c for c in _chunks(ours) if c[0] != b"IDAT"] == [c for c in _chunks(theirs) if c[0] != b"IDAT"]
+    read_ours, read_theirs = _read(ours), _read(theirs)
+    np.testing.assert_array_equal(read_ours[0], read_theirs[0])
+    assert read_ours[1:] == read_theirs[1:]
+    assert read_ours[1]["algcl:equation"] == metadata["equation"]
+
+
+def test_a_png_algcl_cannot_write_itself_goes_through_openimageio(tmp_path):
+    from algcl.image import Image
+    from algcl.write import png_file
+
+    image = Image(np.full((2, 2, 4), 0.5, np.float32), np.ones((2, 2), np.float32),
+                  np.zeros((2, 2, 3), np.float32), metadata={"a key with spaces": "x", "nul": "a\x00b"})
+    assert png_file(np.zeros((2, 2, 3), np.uint8), {"algcl:a key with spaces": "x"}) is None
+    assert png_file(np.zeros((2, 2, 3), np.uint8), {"algcl:nul": "a\x00b"}) is None
+    path = tmp_path / "odd.png"
+    image.save(str(path))
+    pixels, attributes, _ = _read(path)
+    assert pixels.shape == (2, 2, 3) and attributes["algcl:a key with spaces"] == "x"
