@@ -9,12 +9,12 @@ Each round runs, for each surface, taking turns:
 
 * ``python -c pass``: the interpreter's start;
 * a child process that goes through the command line's stages one at a time, timing each inside
-  itself: ``import algcl``; ``import pyopencl`` and the device (`algcl.device.context_for`: the
-  platforms, the context, the cached probe); ``algcl.load(NAME)`` (parse, the compiled surface from
-  algcl's cache); the program build (`algcl.program.build`), once from algcl's binary cache (hit)
-  and, in a second child, with the binary cache emptied (miss: the source build, from PoCL's own
-  cache); the first ``Scene.render`` at the size (the kernel's first launch) and a second one; and
-  ``Image.save`` as PNG;
+  itself: ``import algcl``; ``import pyopencl`` and the device (`algcl.device.context_for` after
+  `algcl.device.default_only`, as the command asks: the platforms, the context, the cached probe);
+  ``algcl.load(NAME)`` (parse, the compiled surface from algcl's cache); the program build
+  (`algcl.program.build`), once from algcl's binary cache (hit) and, in a second child, with the
+  binary cache emptied (miss: the source build, from PoCL's own cache); the first ``Scene.render``
+  at the size (the kernel's first launch) and a second one; and ``Image.save`` as PNG;
 * the whole ``algcl render`` process, with the binary cache (hit) and without (miss); with
   --baseline, the same command run by the algcl of another checkout (``python -m algcl.cli`` in
   that folder) on the same caches, and by this checkout's the same way (``python -m``);
@@ -53,7 +53,8 @@ import algcl
 t["import algcl"] = time.perf_counter() - mark
 mark = time.perf_counter()
 import pyopencl
-from algcl.device import context_for
+from algcl.device import context_for, default_only
+default_only()  # as `algcl render` without --device asks
 context = context_for(None)
 t["pyopencl + device"] = time.perf_counter() - mark
 mark = time.perf_counter()
