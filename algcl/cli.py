@@ -17,6 +17,10 @@ from pathlib import Path
 
 from .errors import AlgclError
 
+# Whether this process is the `algcl` command's own (`run`), which ends with the command: a render
+# there may leave out the platforms its default device does not need (`algcl.device.default_only`).
+_own_process = False
+
 EXAMPLES = """\
 examples:
   algcl render surfaces/kummer.eq -o kummer.exr
@@ -242,8 +246,8 @@ def _render(args) -> None:
     from .write import check_alpha, check_writable
 
     _once(args.param)
-    if args.device is None and not os.environ.get("PYOPENCL_CTX"):
-        device.default_only()  # one frame on the default device: the platforms it needs
+    if _own_process and args.device is None and not os.environ.get("PYOPENCL_CTX"):
+        device.default_only()  # one frame on the default device, then the process ends
     check_writable(args.output)  # before the work, not after it
     alpha = check_alpha(args.output, alpha_for(args.output, args.alpha))
     began = time.perf_counter()
@@ -555,9 +559,12 @@ def run() -> None:
     pyopencl's contexts, which waits on the OpenCL driver). Everything algcl writes is complete
     and closed by then. Where flushing fails, or a thread of Python's other than this one is still
     running, the interpreter ends the process as usual instead (it reports the failure, it waits
-    for the thread)."""
+    for the thread). A render without ``--device`` lists only the platforms its default device
+    needs (`algcl.device.default_only`)."""
     import threading
 
+    global _own_process
+    _own_process = True
     status = main()
     try:
         sys.stdout.flush()

@@ -271,6 +271,7 @@ def icd_fingerprint(environ: dict | None = None) -> str:
         home = environ.get("PYOPENCL_HOME")
         folders = [SYSTEM_VENDORS, *([os.path.join(home, ".libs")] if home else [])]
     icds = [str(p) for f in folders if os.path.isdir(f) for p in sorted(Path(f).glob("*.icd"))]
+    icds += [f for f in folders if os.path.isfile(f) and f.endswith(".icd")]
     libraries = []
     for named in [*registered_icds(environ), *bundled_icds(environ=environ)]:
         places = [named] if "/" in named else [os.path.join(os.path.dirname(i), named) for i in icds]

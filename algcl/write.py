@@ -296,9 +296,9 @@ PNG_SRGB_CHUNKS = (
     (b"eXIf", b"MM\x00*\x00\x00\x00\x08\x00\x00\x00\x00\x00\x00"),
     (b"oFFs", bytes(9)),
 )
-# A text chunk's keyword: 1 to 79 bytes (the PNG specification); algcl writes the keywords made of
-# these characters itself, OpenImageIO any other.
-_PNG_KEYWORD = re.compile(r"[A-Za-z0-9_:.\-]{1,79}")
+# The text chunks' keywords png_file writes: algcl's attributes, at most 79 bytes in all (the PNG
+# specification's bound), of these characters; OpenImageIO writes any other.
+_PNG_KEYWORD = re.compile(r"algcl:[A-Za-z0-9_.\-]{1,73}")
 
 
 def _png_chunk(kind: bytes, body: bytes) -> bytes:
@@ -324,8 +324,8 @@ def png_file(pixels: np.ndarray, attributes: dict[str, str]) -> bytes | None:
     rows = np.empty((height, 1 + width * channels), np.uint8)
     rows[:, 0] = 0  # each row's filter: none
     rows[:, 1:] = pixels.reshape(height, width * channels)
-    kind = 2 if channels == 3 else 6  # RGB, RGBA
-    header = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([8, kind, 0, 0, 0])
+    colour = 2 if channels == 3 else 6  # RGB, RGBA
+    header = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([8, colour, 0, 0, 0])
     chunks = [_png_chunk(b"IHDR", header)]
     chunks += [_png_chunk(kind, body) for kind, body in PNG_SRGB_CHUNKS]
     chunks += [_png_chunk(b"tEXt", k.encode() + b"\x00" + v.encode()) for k, v in attributes.items()]

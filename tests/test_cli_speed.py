@@ -199,6 +199,7 @@ def test_while_a_thread_runs_the_interpreter_ends_the_process(monkeypatch):
     worker.start()
     try:
         monkeypatch.setattr(cli, "main", lambda: 3)
+        monkeypatch.setattr(cli, "_own_process", False)  # run sets it: this process is pytest's
         with pytest.raises(SystemExit) as ended:
             cli.run()  # os._exit here would end pytest itself
         assert ended.value.code == 3

@@ -289,13 +289,19 @@ def test_a_child_process_numbers_the_devices_as_its_parent(tmp_path):
 
 INTEL_HERE = any(os.path.isfile(os.path.join(p, "lib", "libintelocl.so")) for p in device.install_prefixes())
 
-# A child running the command line, then saying whether Intel's library was loaded.
+# A child running the command as its own process does (`algcl.cli.run`), saying at its end whether
+# Intel's library was loaded.
 CLI = """
-import json, sys
-from algcl.cli import main
-status = main(sys.argv[1:])
-with open("/proc/self/maps") as f:
-    print(json.dumps({"status": status, "intel": "libintelocl" in f.read()}))
+import json, os, sys
+from algcl import cli
+end = os._exit
+def report(status):
+    with open("/proc/self/maps") as f:
+        print(json.dumps({"status": status, "intel": "libintelocl" in f.read()}), flush=True)
+    end(status)
+os._exit = report
+sys.argv = ["algcl", *sys.argv[1:]]
+cli.run()
 """
 
 
@@ -365,3 +371,12 @@ def test_a_remembered_default_that_is_no_longer_the_default_means_the_command_ag
     assert (tmp_path / "s.png").stat().st_size > 0
     assert again["stderr"].split(" on ")[-1] == first["stderr"].split(" on ")[-1]
     assert json.loads(record.read_text()) == kept  # the default found remembered again
+
+
+def test_main_in_a_process_of_its_own_caller_lists_every_platform(tmp_path, monkeypatch):
+    """`main` called in-process (a notebook, a test) leaves the platforms alone: only the command's own
+    process (`algcl.cli.run`) may leave some out, since only it ends with the command."""
+    monkeypatch.delenv("PYOPENCL_CTX", raising=False)
+    monkeypatch.setattr(device, "_default_only", False)
+    assert main(["render", "steiner", "--size", "8x8", "-o", str(tmp_path / "s.png"), "--quiet"]) == 0
+    assert not device._default_only
