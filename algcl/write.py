@@ -1,5 +1,4 @@
-"""Stage 5: write images, atomically (temporary file, then rename): PNG by algcl itself (`png_file`,
-the chunks OpenImageIO writes), every other format through OpenImageIO.
+"""Stage 5: write images through OpenImageIO, atomically (temporary file, then rename).
 
 ``.exr`` keeps float RGBA, ``Z`` (depth along the ray) and ``N.X N.Y N.Z``, with the render's
 settings as metadata attributes ``algcl:*``. Every other format gets 8-bit sRGB colour. Importing
@@ -14,9 +13,7 @@ from __future__ import annotations
 import functools
 import math
 import os
-import re
 import tempfile
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -179,8 +176,6 @@ def check_format(path: str) -> None:
     p = Path(path)
     if not p.suffix:
         raise AlgclError(f"{path}: give the output a file extension (.exr, .png, ...) to choose its format")
-    if p.suffix.lower() == ".png":  # algcl writes PNG itself (png_file), OpenImageIO where it cannot
-        return
     if _oiio().ImageOutput.create(str(p)) is None:
         _oiio().geterror()  # consume it, or OIIO prints it again at exit
         raise AlgclError(f"{path}: OpenImageIO cannot write '{p.suffix}' files")
@@ -234,104 +229,50 @@ def colour_and_alpha(image: Image, alpha: str) -> tuple[np.ndarray, np.ndarray]:
     return straight, a
 
 
-def _eight_bit_pixels(image: Image, alpha: str) -> np.ndarray:
-    """The 8-bit pixels an 8-bit format stores for *alpha*: sRGB colour (H, W, 3), and for straight
-    alpha the coverage as a fourth channel."""
-    if alpha == "opaque":  # colour_and_alpha's opaque RGB is the pixels' own: encoded without a copy
-        return srgb_bytes(image.rgba[..., :3])
-    rgb, a = colour_and_alpha(image, alpha)
-    # straight: the values as they are, not divided by alpha again on the way out
-    coverage = np.round(np.clip(a, 0, 1) * 255).astype(np.uint8)
-    return np.concatenate([srgb_bytes(rgb), coverage[..., None]], axis=2)
-
-
-def _attributes(image: Image, alpha: str) -> dict[str, str]:
-    """The metadata a file carries, in order: the image's (``algcl:*``), then its alpha."""
-    found = {f"algcl:{key}": str(value) for key, value in image.metadata.items()}
-    found["algcl:alpha"] = alpha
-    return found
-
-
 def _pixels_and_spec(image: Image, suffix: str, alpha: str):
     oiio = _oiio()
+    if alpha == "opaque" and suffix.lower() not in FLOAT_FORMATS:
+        # colour_and_alpha's opaque RGB is the pixels' own: encoded as they are, without a copy
+        spec = oiio.ImageSpec(image.width, image.height, 3, oiio.UINT8)
+        spec.attribute("oiio:ColorSpace", "sRGB")
+        return _with_attributes(image, suffix, alpha, srgb_bytes(image.rgba[..., :3]), spec)
+    rgb, a = colour_and_alpha(image, alpha)
     if suffix.lower() in FLOAT_FORMATS:
-        rgb, a = colour_and_alpha(image, alpha)
         pixels = np.concatenate([rgb, a[..., None], image.depth[..., None], image.normal],
                                 axis=2).astype(np.float32)
         spec = oiio.ImageSpec(image.width, image.height, pixels.shape[2], oiio.FLOAT)
         spec.channelnames = ("R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z")
         spec.alpha_channel, spec.z_channel = 3, 4
-        if alpha == "straight":
-            spec.attribute("oiio:UnassociatedAlpha", 1)
-    else:
-        pixels = _eight_bit_pixels(image, alpha)
-        spec = oiio.ImageSpec(image.width, image.height, pixels.shape[2], oiio.UINT8)
+    else:  # straight: the values as they are, not divided by alpha again on the way out
+        coverage = np.round(np.clip(a, 0, 1) * 255).astype(np.uint8)
+        pixels = np.concatenate([srgb_bytes(rgb), coverage[..., None]], axis=2)
+        spec = oiio.ImageSpec(image.width, image.height, 4, oiio.UINT8)
+        spec.alpha_channel = 3
         spec.attribute("oiio:ColorSpace", "sRGB")
-        if alpha == "straight":
-            spec.alpha_channel = 3
-            spec.attribute("oiio:UnassociatedAlpha", 1)
-    if suffix.lower() == ".png":
-        for key, value in PNG_SETTINGS.items():
-            spec.attribute(key, value)
-    for key, value in _attributes(image, alpha).items():
-        spec.attribute(key, value)
-    return pixels, spec
+        spec.attribute("oiio:UnassociatedAlpha", 1)
+    if alpha == "straight" and suffix.lower() in FLOAT_FORMATS:
+        spec.attribute("oiio:UnassociatedAlpha", 1)
+    return _with_attributes(image, suffix, alpha, pixels, spec)
 
 
 # How PNG files are compressed: zlib's default level (6) on rows left unfiltered (libpng's
 # PNG_FILTER_NONE). libpng's default tries every row filter on every row and keeps the best, most of
 # the encoder's time; on algcl's renders unfiltered rows encode several times faster for files of
 # about the same size (docs/performance.md, "The command-line process": the levels and filters
-# measured). `png_file` writes the same.
+# measured).
 PNG_SETTINGS = {"png:compressionLevel": 6, "png:filter": 8}
 
-# What OpenImageIO's PNG writer puts after the header of an 8-bit sRGB image at offset 0 without
-# EXIF fields, in its order: the sRGB intent (perceptual), its gamma and chromaticities, an empty
-# EXIF block and the offset (0, 0) in pixels.
-PNG_SRGB_CHUNKS = (
-    (b"sRGB", b"\x03"),
-    (b"gAMA", (45455).to_bytes(4, "big")),
-    (b"cHRM", b"".join(v.to_bytes(4, "big")  # white point and primaries, x and y times 100000
-                       for v in (31270, 32900, 64000, 33000, 30000, 60000, 15000, 6000))),
-    (b"eXIf", b"MM\x00*\x00\x00\x00\x08\x00\x00\x00\x00\x00\x00"),
-    (b"oFFs", bytes(9)),
-)
-# The text chunks' keywords png_file writes: algcl's attributes, at most 79 bytes in all (the PNG
-# specification's bound), of these characters; OpenImageIO writes any other.
-_PNG_KEYWORD = re.compile(r"algcl:[A-Za-z0-9_.\-]{1,73}")
 
-
-def _png_chunk(kind: bytes, body: bytes) -> bytes:
-    return len(body).to_bytes(4, "big") + kind + body + zlib.crc32(body, zlib.crc32(kind)).to_bytes(4, "big")
-
-
-def png_file(pixels: np.ndarray, attributes: dict[str, str]) -> bytes | None:
-    """A PNG file of 8-bit sRGB *pixels* (H, W, 3: RGB; H, W, 4: RGBA with straight alpha) with the
-    text chunks *attributes*: the chunks OpenImageIO's PNG writer writes (`PNG_SRGB_CHUNKS`, a text
-    chunk per attribute), the rows compressed as `PNG_SETTINGS` says (unfiltered, zlib level 6), so
-    that reading it gives what reading OpenImageIO's file gives, without loading OpenImageIO. None
-    where the image is empty or an attribute is not one a text chunk holds as it is (a keyword not of
-    `_PNG_KEYWORD`, a NUL in a value): OpenImageIO writes those.
-
-    >>> png_file(np.zeros((1, 2, 3), np.uint8), {"algcl:alpha": "opaque"})[1:4]
-    b'PNG'
-    """
-    height, width, channels = pixels.shape
-    if not (height and width) or channels not in (3, 4) or pixels.dtype != np.uint8:
-        return None
-    if any(not _PNG_KEYWORD.fullmatch(k) or "\x00" in v for k, v in attributes.items()):
-        return None
-    rows = np.empty((height, 1 + width * channels), np.uint8)
-    rows[:, 0] = 0  # each row's filter: none
-    rows[:, 1:] = pixels.reshape(height, width * channels)
-    colour = 2 if channels == 3 else 6  # RGB, RGBA
-    header = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([8, colour, 0, 0, 0])
-    chunks = [_png_chunk(b"IHDR", header)]
-    chunks += [_png_chunk(kind, body) for kind, body in PNG_SRGB_CHUNKS]
-    chunks += [_png_chunk(b"tEXt", k.encode() + b"\x00" + v.encode()) for k, v in attributes.items()]
-    chunks += [_png_chunk(b"IDAT", zlib.compress(rows, PNG_SETTINGS["png:compressionLevel"])),
-               _png_chunk(b"IEND", b"")]
-    return b"\x89PNG\r\n\x1a\n" + b"".join(chunks)
+def _with_attributes(image: Image, suffix: str, alpha: str, pixels: np.ndarray, spec):
+    """*pixels* and *spec* with the image's metadata (``algcl:*``), its alpha and, for PNG, the
+    compression (`PNG_SETTINGS`)."""
+    if suffix.lower() == ".png":
+        for key, value in PNG_SETTINGS.items():
+            spec.attribute(key, value)
+    for key, value in image.metadata.items():
+        spec.attribute(f"algcl:{key}", str(value))
+    spec.attribute("algcl:alpha", alpha)
+    return pixels, spec
 
 
 def write_image(image: Image, path: str, alpha: str | None = None) -> None:
@@ -347,11 +288,7 @@ def write_image(image: Image, path: str, alpha: str | None = None) -> None:
     check_writable(path)
     alpha = check_alpha(path, alpha)
     p = Path(path)
-    png = None
-    if p.suffix.lower() == ".png":
-        png = png_file(_eight_bit_pixels(image, alpha), _attributes(image, alpha))
-    if png is None:
-        pixels, spec = _pixels_and_spec(image, p.suffix, alpha)
+    pixels, spec = _pixels_and_spec(image, p.suffix, alpha)
     try:
         fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.stem}-",
                                    suffix=p.suffix)
@@ -359,14 +296,10 @@ def write_image(image: Image, path: str, alpha: str | None = None) -> None:
     except OSError as exc:
         raise AlgclError(f"{path}: cannot write it ({exc.strerror})") from None
     try:
-        if png is not None:
-            with open(tmp, "wb") as f:
-                f.write(png)
-        else:
-            out = _oiio().ImageOutput.create(tmp)
-            if out is None or not out.open(tmp, spec) or not out.write_image(pixels) or not out.close():
-                message = out.geterror() if out is not None else _oiio().geterror()
-                raise AlgclError(f"{path}: could not write the image: {message}")
+        out = _oiio().ImageOutput.create(tmp)
+        if out is None or not out.open(tmp, spec) or not out.write_image(pixels) or not out.close():
+            message = out.geterror() if out is not None else _oiio().geterror()
+            raise AlgclError(f"{path}: could not write the image: {message}")
         publish(tmp, p)
     except OSError as exc:
         raise AlgclError(f"{path}: cannot write it ({exc.strerror})") from None

@@ -155,10 +155,10 @@ def test_asking_for_the_compiler_output_builds_the_source(tmp_path):
 
 # ---- the command's process ------------------------------------------------------------------------
 
-# Modules a PNG render has no use for: the compiler's SymPy (the surface is cached), the progress bars,
-# the other commands' modules, and OpenImageIO (algcl writes PNG itself).
+# Modules a render has no use for: the compiler's SymPy (the surface is cached), the progress bars,
+# and the other commands' modules.
 NOT_FOR_A_RENDER = ("sympy", "tqdm", "algcl.sweep", "algcl.bench", "algcl.accuracy", "algcl.certify",
-                    "algcl.notebook", "algcl.cprint", "algcl.tree_code", "OpenImageIO")
+                    "algcl.notebook", "algcl.cprint", "algcl.tree_code")
 
 
 def test_a_cached_render_imports_nothing_it_does_not_need(tmp_path):
