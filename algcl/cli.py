@@ -9,12 +9,17 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import sys
 import time
 import warnings
 from pathlib import Path
 
 from .errors import AlgclError
+
+# Whether this process is the `algcl` command's own (`run`), which ends with the command: a render
+# there may leave out the platforms its default device does not need (`algcl.device.default_only`).
+_own_process = False
 
 EXAMPLES = """\
 examples:
@@ -236,10 +241,13 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _render(args) -> None:
+    from . import device
     from .scene import load
     from .write import check_alpha, check_writable
 
     _once(args.param)
+    if _own_process and args.device is None and not os.environ.get("PYOPENCL_CTX"):
+        device.default_only()  # one frame on the default device, then the process ends
     check_writable(args.output)  # before the work, not after it
     alpha = check_alpha(args.output, alpha_for(args.output, args.alpha))
     began = time.perf_counter()
@@ -501,9 +509,18 @@ def main(argv: list[str] | None = None) -> int:
     # A stage of the surface compiler that runs over a second says so on stderr (not with --quiet;
     # a caller's own reporting block is kept).
     quiet = getattr(args, "quiet", False) or is_reporting()
+    from .device import EVERY_PLATFORM, DefaultMoved
+
     try:
         with contextlib.nullcontext() if quiet else reporting():
             return _run(args)
+    except DefaultMoved:
+        # The platforms left out cannot be listed in this process any more: the same command again,
+        # in this process's place, listing every platform (nothing is written before the frame).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.environ[EVERY_PLATFORM] = "1"
+        os.execv(sys.executable, [sys.executable, "-m", "algcl.cli", *args.argv])
     except AlgclError as exc:
         print(f"algcl: error: {exc}", file=sys.stderr)
         return 1
@@ -536,5 +553,28 @@ def _run(args) -> int:
     return 0
 
 
+def run() -> None:
+    """The ``algcl`` command's entry point: `main`, then the process ends with its status at once,
+    once its output is flushed, without the interpreter's clean-up (freeing every module, and
+    pyopencl's contexts, which waits on the OpenCL driver). Everything algcl writes is complete
+    and closed by then. Where flushing fails, or a thread of Python's other than this one is still
+    running, the interpreter ends the process as usual instead (it reports the failure, it waits
+    for the thread). A render without ``--device`` lists only the platforms its default device
+    needs (`algcl.device.default_only`)."""
+    import threading
+
+    global _own_process
+    _own_process = True
+    status = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BaseException:  # noqa: BLE001 - the interpreter's own ending reports it
+        sys.exit(status)
+    if any(t is not threading.main_thread() and t.is_alive() and not t.daemon for t in threading.enumerate()):
+        sys.exit(status)
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
