@@ -297,7 +297,9 @@ class Program:
     then rounds as written, on every implementation. With *stack_path* the isolators' stacks keep
     each waiting interval's position and level only, and rebuild its coefficients when it is
     searched (lane_stack.cl's STACK_PATH): the same answers bit for bit in a fraction of the
-    private memory (`private_bytes`), for devices whose private memory is registers (GPUs).
+    private memory (`private_bytes`), for devices whose private memory is registers (GPUs). With
+    *confirm* (the default) the ``intersect`` kernel seeks each root again on a short segment about
+    it (kernels/trace.cl's first_hit_in_pieces; docs/accuracy.md).
     """
 
     precision: str = "double"
@@ -312,6 +314,7 @@ class Program:
     entry: str = ""
     contract: bool = True
     stack_path: bool = False
+    confirm: bool = True
 
     def __post_init__(self):
         if self.precision not in PRECISIONS:
@@ -358,6 +361,8 @@ class Program:
             values |= self.effects.defines()
         if self.stack_path:
             values["STACK_PATH"] = 1
+        if self.surface is not None:
+            values["INTERSECT_CONFIRM"] = int(self.confirm)
         values |= dict(PLATFORMS[self.platform].defines)
         values |= {f"ENV_{name}": value for name, value in PLATFORMS[self.platform].environment}
         return values

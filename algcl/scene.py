@@ -149,16 +149,18 @@ class Scene:
         return np.array(list(values.values()) or [0.0], dtype=np.float64)
 
     def _program(self, solver, precision, device, effects: Effects | None = None, lanes: int | None = 1,
-                 contract: bool = True, stack_path: bool | None = None):
+                 contract: bool = True, stack_path: bool | None = None, confirm: bool = True):
         """The built program, its context, solver and precision; *lanes* rays per work-item (None:
         the device's choice); *contract*: whether the compiler may fuse multiply-adds; *stack_path*:
-        the isolators' stacks of positions only (`Program`; None: on GPUs)."""
-        context, program = self._program_for(solver, precision, device, effects, lanes, contract, stack_path)
+        the isolators' stacks of positions only (`Program`; None: on GPUs); *confirm*: intersect's
+        roots sought again next to themselves (`Program`)."""
+        context, program = self._program_for(solver, precision, device, effects, lanes, contract, stack_path,
+                                             confirm)
         return context, build(context, program), program.solver, program.precision, program.lanes
 
     def _program_for(self, solver, precision, device, effects: Effects | None,
                      lanes: int | None, contract: bool = True,
-                     stack_path: bool | None = None) -> tuple[object, Program]:
+                     stack_path: bool | None = None, confirm: bool = True) -> tuple[object, Program]:
         """The device's context and the `Program` for these choices, unbuilt."""
         context = devices.context_for(device)
         if precision is None:
@@ -175,10 +177,13 @@ class Scene:
             stack_path = devices.is_gpu(context)
         elif not isinstance(stack_path, bool):
             raise AlgclError(f"stack_path must be True, False or None, not {stack_path!r}")
-        key = (solver, precision, effects or Effects(), lanes, platform_of(context), contract, stack_path)
+        if not isinstance(confirm, bool):
+            raise AlgclError(f"confirm must be True or False, not {confirm!r}")
+        key = (solver, precision, effects or Effects(), lanes, platform_of(context), contract, stack_path,
+               confirm)
         if key not in self._programs:
             self._programs[key] = Program(precision, lanes, self.surface, solver, key[2], key[4],
-                                          contract=contract, stack_path=stack_path)
+                                          contract=contract, stack_path=stack_path, confirm=confirm)
         return context, self._programs[key]
 
     def render_program(self, **overrides) -> Program:
@@ -322,7 +327,8 @@ class Scene:
     def intersect(self, origins: ArrayLike, directions: ArrayLike, *, tmin: float = 0.0,
                   tmax: float = math.inf, solver: str = "auto", precision: str = "double",
                   params: dict | None = None, tolerance: float | None = None, device: str | None = None,
-                  lanes: int = 1, contract: bool = True, stack_path: bool | None = None) -> np.ndarray:
+                  lanes: int = 1, contract: bool = True, stack_path: bool | None = None,
+                  confirm: bool = True) -> np.ndarray:
         """The first root t in (tmin, tmax] of P(o + t d) for each ray, ``inf`` where none.
 
         *origins* and *directions* have shape (N, n); directions are not normalised and no clip
@@ -333,7 +339,11 @@ class Scene:
         a * b + c into one rounding (it may by default, and implementations differ in where): every
         operation rounds as written, a little slower (docs/devices.md, "Portable kernels").
         *stack_path* True keeps the isolators' stacks as positions only, as on GPUs (None: the
-        device's choice); the answers are the same bit for bit.
+        device's choice); the answers are the same bit for bit. *confirm* (the default) seeks each
+        root again on a short segment about it, expanded there, and drops one that cannot be a root
+        (docs/accuracy.md, "Each root is confirmed where it lies"): the t returned is where P
+        vanishes within rounding on that segment, or inf; a ray closer to tangency than the
+        precision resolves may report the closest approach.
 
         >>> load("sphere").intersect([[0, 0, -5]], [[0, 0, 1]]).round(12).tolist()
         [4.0]
@@ -351,7 +361,7 @@ class Scene:
             return intersect(self, o, d, tmin=tmin, tmax=tmax, solver=solver, params=params,
                              tolerance=tolerance, device=device)
         context, program, _, precision, lanes = self._program(solver, precision, device, None, lanes,
-                                                              contract, stack_path)
+                                                              contract, stack_path, confirm)
         tol = self._tolerance({"tolerance": tolerance}, precision)
         dtype = np.float64 if precision == "double" else np.float32
         if dtype is np.float32:

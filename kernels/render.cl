@@ -42,7 +42,7 @@ realW primary_hit(const Scene *s, const realW *o, const realW *d, realW t0, real
     /* A packet whose rays all miss the clip region solves nothing. */
     if (ANY(inside))
         t = SELECT(t, first_hit_in_pieces(o, d, t0, SELECT(t0, t1, inside), s->prm, s->tol, RENDER_PIECES,
-                                          part), inside);
+                                          0, part), inside);
     return t;
 }
 

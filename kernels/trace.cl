@@ -20,25 +20,76 @@ realW first_hit(const realW *o, const realW *d, realW t0, realW t1, __global con
     return SELECT((realW)INFINITY, t0 + s * w, s <= 1 && live);
 }
 
+/* In the lanes of m, whether a root found at t on factor `part` is none: at x = o + t d, the
+ * first-order distance to the factor's zero set, |P(x)| / |grad P(x)|, exceeds the length of the
+ * segment [lo, hi] about t (where no root was found). At a root, simple or multiple, tangent or
+ * singular, rounding keeps |P| / |grad P| a rounding's width or leaves it 0 / 0 (not counted); a
+ * root that cancellation on a long piece made up is where P is far from zero. */
+maskW no_root_near(const realW *o, const realW *d, realW lo, realW hi, realW t, intW part,
+                   __global const real *prm, maskW m)
+{
+    realW x[N], still[N], g[N], a[MAXDEG + 1];
+    UNROLL for (int i = 0; i < N; ++i) {
+        x[i] = o[i] + t * d[i];
+        still[i] = 0;
+    }
+    surface_gradient(part, x, prm, g);
+    const realW slope = sqrt(dot_lanes(g, g)), span = (hi - lo) * sqrt(dot_lanes(d, d));
+    maskW none = MASK_FALSE;
+    for (int k = 0; k < NPARTS; ++k) {
+        const maskW here = m && part == k;
+        if (!ANY(here)) continue;
+        surface_coefficients(k, x, still, prm, a); /* a[0] = P(x) */
+        none = none || (here && fabs(a[0]) > span * slope);
+    }
+    return none;
+}
+
 /* The first root in (t0, t1] as first_hit finds it, the interval cut into `pieces` equal pieces
  * searched in order, each re-expressed about its own start: at high degree, the coefficients over
  * an interval much longer than the surface cancel past what the precision resolves. A lane stops
- * at the first piece holding a root; *part is the factor hit there. */
+ * at the first piece holding a root; *part is the factor hit there.
+ *
+ * With `confirm`, a root found on a piece is sought again on a segment 2^-CONFIRM_LEVELS of the
+ * piece wide on each side of it, whose coefficients are expanded next to the root: where the
+ * piece's coefficients cancelled (a chord that nearly touches the surface, a distant start), the
+ * root moves there to what the precision resolves about it. Where the segment shows no root, the
+ * piece's root stands if it may be one (a double root that rounding splits into a complex pair,
+ * finer than the segment's tolerance sees) and is dropped if it cannot (`no_root_near`); the
+ * search then goes on past the segment. */
+#define CONFIRM_LEVELS 10
 realW first_hit_in_pieces(const realW *o, const realW *d, realW t0, realW t1, __global const real *prm,
-                          real tol, int pieces, intW *part)
+                          real tol, int pieces, int confirm, intW *part)
 {
-    if (pieces == 1) return first_hit(o, d, t0, t1, prm, tol, part);
-    realW t = INFINITY;
+    if (pieces == 1 && !confirm) return first_hit(o, d, t0, t1, prm, tol, part);
+    realW t = INFINITY, from = t0;
     maskW open = t1 > t0;
-    const realW step = (t1 - t0) / pieces;
-    for (int k = 0; k < pieces && ANY(open); ++k) {
-        const realW a = t0 + k * step, b = k == pieces - 1 ? t1 : t0 + (k + 1) * step;
+    const realW step = (t1 - t0) / pieces, h = step * (real)(1.0 / (1 << CONFIRM_LEVELS));
+    for (int k = 0; k < pieces && ANY(open);) {
+        const realW a = fmax(t0 + k * step, from), b = k == pieces - 1 ? t1 : t0 + (k + 1) * step;
+        const maskW search = open && a < b;
         intW at = 0;
-        const realW found = first_hit(o, d, SELECT(b, a, open), b, prm, tol, &at);
-        const maskW hit = open && isfinite(found);
+        realW found = first_hit(o, d, SELECT(b, a, search), b, prm, tol, &at);
+        maskW hit = search && isfinite(found);
+        maskW again = MASK_FALSE;
+        if (confirm && ANY(hit)) {
+            intW near = 0;
+            const realW lo = fmax(found - h, t0), hi = fmin(found + h, t1);
+            const realW close = first_hit(o, d, SELECT(hi, lo, hit), hi, prm, tol, &near);
+            const maskW moved = hit && isfinite(close);
+            const maskW made_up = hit && !moved && no_root_near(o, d, lo, hi, found, at, prm, hit && !moved);
+            found = SELECT(found, close, moved);
+            at = SELECT(at, near, moved);
+            from = SELECT(from, hi, made_up);
+            again = made_up && hi < b;
+            hit = hit && !made_up;
+        }
         t = SELECT(t, found, hit);
         *part = SELECT(*part, at, hit);
         open = open && !hit;
+        /* A lane whose made-up root is dropped searches the rest of the same piece; the others
+         * find again what they found there. */
+        if (!ANY(again)) ++k;
     }
     return t;
 }
@@ -98,7 +149,8 @@ __kernel void intersect(__global const real *origins, __global const real *direc
      * interval, away from its end and from the first bisection point. */
     realW t1 = fmin(tc + reach + (real)0.75 * (tc - t0), (realW)tmax);
     intW part = 0;
-    store_lanes(t_out, ray, 1, first_hit_in_pieces(o, d, t0, t1, prm, tol, INTERSECT_PIECES, &part));
+    store_lanes(t_out, ray, 1,
+                first_hit_in_pieces(o, d, t0, t1, prm, tol, INTERSECT_PIECES, INTERSECT_CONFIRM, &part));
 }
 
 /* The compiled surface on its own, for tests and studies: a[k] of one factor f(o + t d) per ray ... */
