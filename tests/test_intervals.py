@@ -127,3 +127,43 @@ def test_a_power_of_a_sphere_is_the_sphere():
     scene = algcl.parse("(x^2 + y^2 + z^2 - 1)^13")
     assert scene.surface.part_degrees == [2]
     assert scene.intersect([[0, 0, -5]], [[0, 0, 1]]).round(12).tolist() == [4.0]
+
+
+# (surface, origin, direction): a chord from 1000 units that nearly touches Endrass's octic (two
+# roots 8e-6 apart in t), and a ray from 300 units past Chmutov-16's cube, where a long piece's
+# cancelling coefficients show a root at t = 0.99846 with P = 3854 there.
+UNCONFIRMED = [
+    ("endrass-octic", [489.40199435301355, 481.9195985182458, 726.8006525088606],
+     [-488.5257548798178, -481.3183798588522, -726.8398885974577]),
+    ("chmutov-16", [101.05366367948925, 165.44997847407598, 228.9420487369685],
+     [-100.05955988641146, -164.58596712014221, -229.9720959278899]),
+]
+
+
+@pytest.mark.parametrize("solver", list(SOLVERS))
+def test_roots_are_confirmed_where_they_lie(solver, device):
+    """Each root `Scene.intersect` finds is sought again next to itself: the near-tangent chord
+    gets its certified first root, the made-up one is dropped (the ray misses), every solver."""
+    for name, o, d in UNCONFIRMED:
+        scene = algcl.load(name)
+        if SOLVERS[solver] < scene.surface.max_part_degree:
+            continue
+        t = scene.intersect([o], [d], solver=solver, device=device)
+        assert not _wrong(scene, np.array([o]), np.array([d]), t).any(), (name, t)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["endrass-octic", "chmutov-16"])
+@pytest.mark.parametrize("solver", ["bernstein", "descartes", "sturm"])
+def test_far_origins_every_solver(name, solver, device):
+    """Rays from 300 and 1000 units aimed within 2 units of the centre, every isolator."""
+    scene = algcl.load(name)
+    rng = np.random.default_rng(zlib.crc32(f"far every {name}".encode()))
+    for distance in (300.0, 1000.0):
+        u = rng.normal(size=(200, 3))
+        o = u / np.linalg.norm(u, axis=1)[:, None] * distance
+        d = -o + rng.normal(size=(200, 3)) * 2
+        t = scene.intersect(o, d, solver=solver, lanes=None, device=device)
+        wrong = _wrong(scene, o, d, t)
+        assert not wrong.any(), (distance, [(o[i].round(3).tolist(), t[i])
+                                            for i in np.flatnonzero(wrong)[:3]])
