@@ -165,8 +165,13 @@ def test_cos_third_acos_error_bound(request, device, lanes, precision):
     assert c[-2] == 0.5
 
 
-@pytest.mark.parametrize("solver", ["bernstein", "descartes"])
-@pytest.mark.parametrize("name", ["sphere", "torus", "kummer", "barth-sextic", "chmutov-16"])
+STACK_FAST = (("kummer", "bernstein"), ("torus", "descartes"))
+STACK_CASES = [(n, s) for n in ("sphere", "torus", "kummer", "barth-sextic", "chmutov-16")
+               for s in ("bernstein", "descartes")]
+
+
+@pytest.mark.parametrize("name, solver", [c if c in STACK_FAST else pytest.param(*c, marks=SLOW)
+                                          for c in STACK_CASES])
 def test_a_stack_of_positions_gives_the_same_bits(name, solver, device, context, packet_width):
     """The isolators' stacks of positions only (`Program.stack_path`, a GPU's choice) rebuild each
     waiting interval by the search's own bisections: every t is the stack of coefficients' bit for
