@@ -374,6 +374,367 @@ def tangent_to_sphere(rng: np.random.Generator, count: int, radius: float = 1.0,
     return Rays(np.array(origins), np.array(directions), label, np.array(known))
 
 
+# --- Rays tangent to any surface ----------------------------------------------------------------------
+# A tangent ray needs a rational point p with P(p) = 0 exactly and a direction d with grad P(p) . d = 0
+# exactly, o = p - s d and d exact floats. Homogeneously, with p = A / b (A integer, b > 0) and P^h the
+# homogenised P (`_Surface.poly`), the tangent plane is G . x = -H for (G, H) = grad P^h(A, b), made
+# primitive; it holds dyadic points exactly when gcd(G) is a power of two, and then o is such a point
+# and d = 2^-e q (A - b o), s = 2^e / (b q) for an odd q: p = o + s d exactly, and P(o + t d) has a
+# double root at s.
+
+def _line_polynomial(surface: _Surface, base: Sequence[int], step: Sequence[int], w: int) -> flint.fmpz_poly:
+    """P^h(base + step t, w) = w^D P((base + step t) / w) as an integer polynomial in t."""
+    t = _T.gen(0)
+    lines = [int(a) + int(e) * t for a, e in zip(base, step)] + [_T.constant(int(w))]
+    composed = surface.poly.compose(*lines, ctx=_T)
+    coeffs = [0] * (surface.degree + 1)
+    for (k,), c in composed.to_dict().items():
+        coeffs[k] = int(c)
+    return flint.fmpz_poly(coeffs)
+
+
+def _as_integers(point: Sequence[Fraction]) -> tuple[list[int], int]:
+    """(A, b) with point = A / b, b > 0 the least common denominator."""
+    b = math.lcm(*(Fraction(x).denominator for x in point))
+    return [int(Fraction(x) * b) for x in point], b
+
+
+def _rational_roots(poly: flint.fmpz_poly) -> list[Fraction]:
+    """The distinct rational roots of an integer polynomial (its linear factors over Q)."""
+    if poly.is_zero() or poly.degree() < 1:
+        return []
+    return [Fraction(-int(f.coeffs()[0]), int(f.coeffs()[1])) for f, _ in poly.factor()[1] if f.degree() == 1]
+
+
+def _tangent_plane(surface: _Surface, point: Sequence[Fraction]) -> tuple[list[int], int] | None:
+    """(G, H), primitive, with the tangent plane at *point* being G . x = -H; None where the
+    gradient is zero (a singular point)."""
+    numer, b = _as_integers(point)
+    values = numer + [b]
+    grads = [int(surface.poly.derivative(i)(*values)) for i in range(surface.n + 1)]
+    if not any(grads[:surface.n]):
+        return None
+    g = math.gcd(*grads)
+    return [x // g for x in grads[:surface.n]], grads[surface.n] // g
+
+
+def _dyadic_tangent_plane(plane: tuple[list[int], int]) -> bool:
+    """Whether G . x = -H has dyadic solutions x: the odd part of gcd(G) divides H (which is
+    prime to it), so the odd part must be 1."""
+    g = math.gcd(*plane[0])
+    while g % 2 == 0:
+        g //= 2
+    return g == 1
+
+
+def surface_points(exact_terms: Mapping[tuple[int, ...], Fraction | int], rng: np.random.Generator,
+                   count: int, radius: float = 1.0, center: Sequence[float] | None = None, *,
+                   denominators: int = 8, max_denominator: int = 2**22,
+                   lines: int = 4000) -> list[tuple[Fraction, ...]]:
+    """Up to *count* distinct smooth rational points p with P(p) = 0 exactly, |p - c| <= *radius*,
+    whose tangent plane holds dyadic points (what `tangent_rays` needs), found on lines.
+
+    Two kinds of line, *lines* in all, each a rational polynomial in t whose linear factors over Q give
+    rational points: lines parallel to an axis through a random rational point with coordinates of
+    denominator at most *denominators* (rational x, y, and z solved for), and lines through a point
+    already found with a random small integer direction, half of them in its tangent plane (on a
+    cubic the tangent line meets the surface once more, always at a rational point). Points with a
+    denominator above *max_denominator* are left out (the rays through them would not be exact
+    floats). A surface may have no such points (most surfaces of general type have few): the list
+    is then shorter than *count*, or empty.
+
+    >>> sphere = {(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1, (0, 0, 0): -1}
+    >>> pts = surface_points(sphere, np.random.default_rng(1), 5)
+    >>> len(pts), all(sum(x * x for x in p) == 1 for p in pts)
+    (5, True)
+    """
+    surface = _prepared(exact_terms)
+    n = surface.n
+    c = [Fraction(float(x)) for x in (center if center is not None else [0.0] * n)]
+    r2 = Fraction(float(radius)) ** 2
+    found: dict[tuple[Fraction, ...], None] = {}
+    seeds: dict[tuple[Fraction, ...], None] = {}
+
+    def keep(p: tuple[Fraction, ...]) -> None:
+        if p in found or sum((x - y) ** 2 for x, y in zip(p, c)) > r2:
+            return
+        if math.lcm(*(x.denominator for x in p)) > max_denominator:
+            return
+        seeds[p] = None  # singular points too: lines through them meet the surface fewer times more
+        plane = _tangent_plane(surface, p)
+        if plane is not None and _dyadic_tangent_plane(plane):
+            found[p] = None
+
+    for k in range(lines):
+        if len(found) >= count:
+            break
+        points = list(seeds)
+        if points and k % 2:  # a line through a point found
+            p = points[int(rng.integers(len(points)))]
+            step = [int(v) for v in rng.integers(-3, 4, n)]
+            if k % 4 == 1:  # in the tangent plane: the cross product with a random vector (3-d), or
+                plane = _tangent_plane(surface, p)  # a projection in n-d, scaled to integers
+                if plane is None:  # a singular point: every line through it is tangent
+                    plane = ([1] * n, 0)
+                G = plane[0]
+                gg = sum(x * x for x in G)
+                along = Fraction(sum(a * b for a, b in zip(step, G)), gg)
+                proj = [Fraction(s) - along * g for s, g in zip(step, G)]
+                den = math.lcm(*(x.denominator for x in proj))
+                step = [int(x * den) for x in proj]
+                common = math.gcd(*step)
+                if common == 0:
+                    continue
+                step = [x // common for x in step]
+            if not any(step):
+                continue
+            numer, b = _as_integers(p)
+            roots = _rational_roots(_line_polynomial(surface, numer, [b * e for e in step], b))
+            for t in roots:
+                if t != 0:
+                    keep(tuple(x + t * e for x, e in zip(p, step)))
+        else:  # through a random rational point: parallel to an axis, or (one in four) on a coarse
+            axis = int(rng.integers(n))  # grid in a random small integer direction
+            coarse = k % 4 == 2
+            dens = [int(rng.integers(1, (2 if coarse else denominators) + 1)) for _ in range(n)]
+            base = [c[i] + Fraction(int(rng.integers(-q, q + 1)), q) * Fraction(float(radius))
+                    for i, q in enumerate(dens)]
+            step = [int(v) for v in rng.integers(-3, 4, n)] if coarse else [int(i == axis) for i in range(n)]
+            if not any(step):
+                continue
+            numer, b = _as_integers(base)
+            for t in _rational_roots(_line_polynomial(surface, numer, [b * e for e in step], b)):
+                keep(tuple(x + t * e for x, e in zip(base, step)))
+    return list(found)[:count]
+
+
+@dataclass
+class TangentRays(Rays):
+    """`Rays` exactly tangent to a surface, each at a rational point: *tangent_t* is the exact t of
+    the double root (*known_root* the double nearest it), *points* the tangent points."""
+
+    tangent_t: list[Fraction] = field(default_factory=list)
+    points: list[tuple[Fraction, ...]] = field(default_factory=list)
+
+    def first(self, found: Truth) -> np.ndarray:
+        """Per ray, whether the certified first root (`truth` for these rays) is the tangency: a
+        double root whose enclosure holds *tangent_t*."""
+        out = np.zeros(len(self), bool)
+        for i, (r, s) in enumerate(zip(found.roots, self.tangent_t)):
+            out[i] = (r is not None and r.multiplicity == 2 and r.lower is not None
+                      and r.lower <= s <= r.upper)
+        return out
+
+
+def tangent_rays(exact_terms: Mapping[tuple[int, ...], Fraction | int], rng: np.random.Generator, count: int,
+                 radius: float = 1.0, center: Sequence[float] | None = None, distance: float = 2.0,
+                 points: Sequence[Sequence[Fraction]] | None = None, clip: float | None = None,
+                 spread: bool = True, **search) -> TangentRays:
+    """*count* rays exactly tangent to the surface P = 0 (*exact_terms*, as `ray_polynomial` takes
+    them) at rational points within *radius* of *center*, exact in float64: P(o + t d) has a
+    double root (or one of higher multiplicity, where the tangent line is an inflection line) at
+    t = s exactly, s in *tangent_t*.
+
+    The points are *points*, else `surface_points` (*search* goes to it); each ray takes the next one
+    in turn. At p = A / b the tangent plane G . x = -H (see `_tangent_plane`) holds dyadic points;
+    the origin o is one of them about *distance* from p in a random direction of the plane (a
+    particular solution plus a grid multiple of an LLL-reduced basis of the integer vectors
+    orthogonal to G), d = 2^-e q (A - b o) with |d| about 1 and s = 2^e / (b q), so o + s d = p and
+    grad P(p) . d = 0 exactly; each ray is checked exactly (P(o + s d) = 0 and its t-derivative 0).
+    The odd q is random in [513, 1023] with *spread*, else 1: a dyadic point p then has a power
+    of two for s, a point where the isolators subdivide (0, 1] (a harder, special case).
+    With *clip* (a radius about *center*), each ray is a chord of that sphere, as a render meets
+    it: o lies near where the tangent line enters the sphere and |d| is the power of two that puts
+    the exit in t in (1/2, 1], so that the interval (0, 1] holds the chord (tangent points farther
+    than *clip* from the centre are skipped). Raises ValueError when the surface yields no point.
+
+    >>> torus = {(4, 0, 0): 1, (0, 4, 0): 1, (0, 0, 4): 1, (2, 2, 0): 2, (2, 0, 2): 2, (0, 2, 2): 2,
+    ...          (2, 0, 0): Fraction(-5, 2), (0, 2, 0): Fraction(-5, 2), (0, 0, 2): Fraction(3, 2),
+    ...          (0, 0, 0): Fraction(9, 16)}  # (x^2 + y^2 + z^2 + 3/4)^2 - 4 (x^2 + y^2)
+    >>> rays = tangent_rays(torus, np.random.default_rng(2), 4, radius=1.5)
+    >>> f = ray_polynomial(torus, rays.origins[0], rays.directions[0])
+    >>> s = flint.fmpq(*rays.tangent_t[0].as_integer_ratio())
+    >>> f(s) == 0 and f.derivative()(s) == 0
+    True
+    """
+    surface = _prepared(exact_terms)
+    n = surface.n
+    if points is None:
+        points = surface_points(exact_terms, rng, max(1, min(count, 64)), radius, center, **search)
+    points = [tuple(Fraction(x) for x in p) for p in points]
+    if not points:
+        raise ValueError("found no rational point on the surface to make tangent rays at")
+    origins, directions, known, exact_t, used = [], [], [], [], []
+    attempts = 0
+    while len(origins) < count:
+        attempts += 1
+        if attempts > 50 * count:
+            raise RuntimeError(f"made only {len(origins)} of {count} tangent rays")
+        p = points[(attempts - 1) % len(points)]
+        plane = _tangent_plane(surface, p)
+        if plane is None or not _dyadic_tangent_plane(plane):
+            continue
+        G, H = plane
+        g = math.gcd(*G)  # a power of two
+        shift = [Fraction(-H * u, g) for u in _solve_dot(np.array(G, dtype=object))]  # G . shift = -H
+        basis = _orthogonal_basis(G)
+        numer, b = _as_integers(p)
+        # An odd factor of d keeps s = 2^e / (b q) off the dyadic points where solvers subdivide.
+        odd = int(rng.integers(256, 512)) * 2 + 1 if spread else 1
+        # The grid of o: fine enough to land near the target, coarse enough that q b o has few bits.
+        size = max(1, math.ceil(max(abs(float(x)) for x in p) + 2 * (distance if clip is None else 2 * clip)))
+        bits = 51 - b.bit_length() - size.bit_length() - odd.bit_length()
+        if bits < 4:
+            continue  # b o would not fit a double
+        grid = Fraction(1, 2**bits)
+        pf = np.array([float(x) for x in p])
+        Gf = np.array([float(x) for x in G])
+        w = rng.standard_normal(n)
+        w -= w.dot(Gf) / Gf.dot(Gf) * Gf
+        w /= np.linalg.norm(w)
+        cf = np.zeros(n) if center is None else np.asarray(center, float)
+        reach = distance
+        if clip is not None:  # back along the line to the sphere: |p - reach w - c| = clip
+            pc = pf - cf
+            disc = pc.dot(w) ** 2 - (pc.dot(pc) - clip**2)
+            if disc <= 0 or pc.dot(pc) >= clip**2:
+                continue
+            reach = pc.dot(w) + math.sqrt(disc)
+            if reach < 1e-3 * clip:
+                continue
+        target = pf - reach * w - np.array([float(x) for x in shift])
+        m, *_ = np.linalg.lstsq(np.array(basis, float).T, target, rcond=None)
+        m = [round(Fraction(float(x)) / grid) * grid for x in m]
+        o = [shift[i] + sum(mj * row[i] for mj, row in zip(m, basis)) for i in range(n)]
+        away = math.dist([float(x) for x in o], pf)
+        if not reach / 4 <= away <= 4 * reach or (clip is not None and abs(away - reach) > 0.01 * clip):
+            continue  # the grid is too coarse for this point's lattice to land near the target
+        D = [odd * (numer[i] - b * o[i]) for i in range(n)]  # p - o = D / (b q)
+        norm = math.sqrt(sum(float(x) ** 2 for x in D))
+        if clip is None:
+            e = round(math.log2(norm))
+        else:  # |d| = |D| 2^-e in [chord, 2 chord), chord = |exit - o| along p - o = D / (b q)
+            of = np.array([float(x) for x in o]) - cf
+            u = (pf - cf - of) / away  # (|D| / (b q) = away)
+            chord = -of.dot(u) + math.sqrt(max(of.dot(u) ** 2 - (of.dot(of) - clip**2), 0.0))
+            e = math.floor(math.log2(norm / chord))
+        d = [x * Fraction(2) ** -e for x in D]
+        s = Fraction(2) ** e / (b * odd)
+        if not representable(o + d, np.float64):
+            continue
+        f = _scaled(surface, [float(x) for x in o], [float(x) for x in d])[0]
+        at = flint.fmpq(s.numerator, s.denominator)
+        if f(at) != 0 or f.derivative()(at) != 0:
+            raise AssertionError(f"not tangent at {p}: o={o} d={d} s={s}")
+        origins.append([float(x) for x in o])
+        directions.append([float(x) for x in d])
+        known.append(float(s))
+        exact_t.append(s)
+        used.append(p)
+    label = f"{count} rays tangent at {len(set(used))} rational points"
+    return TangentRays(np.array(origins), np.array(directions), label, np.array(known), exact_t, used)
+
+
+def _orthogonal_basis(G: Sequence[int]) -> list[list[int]]:
+    """An LLL-reduced basis of the integer vectors orthogonal to the integer vector G (n - 1 of
+    them): the kernel of G's 1 x n matrix, by LLL on [I | K G^T] with a large K."""
+    n = len(G)
+    big = 1 << (2 * max(abs(int(x)) for x in G).bit_length() + 4 * n)
+    rows = [[int(i == j) for j in range(n)] + [big * int(G[i])] for i in range(n)]
+    reduced = flint.fmpz_mat(rows).lll().tolist()
+    basis = [[int(x) for x in row[:n]] for row in reduced if int(row[n]) == 0]
+    assert len(basis) == n - 1 and all(sum(a * b for a, b in zip(v, G)) == 0 for v in basis)
+    return basis
+
+
+def random_graph_surface(rng: np.random.Generator, degree: int, count: int = 64, radius: float = 1.0,
+                         grid: int | None = None) -> tuple[str, list[tuple[Fraction, ...]]]:
+    """A random surface of *degree* in x, y, z, its monomials all present (up to degree 8), and *count*
+    rational points on it: (the equation for `algcl.parse`, the points, within *radius* of the origin).
+
+    P(x) = u_3 + F(u_1, u_2) with u = M x for a random unimodular integer matrix M and F a random
+    polynomial of *degree* in two variables (dyadic coefficients, leading form nonzero). P is linear
+    along the direction M^-1 e_3, so each dyadic (u_1, u_2) on a 1/*grid* grid gives the dyadic point
+    x = M^-1 (u_1, u_2, -F(u_1, u_2)); the points are drawn in the ball and kept if there (the default
+    grid, 2^max(1, 22 // degree), keeps their denominators below about 2^25). The
+    polynomial looks generic to a solver: dense, the ray polynomials of full degree.
+
+    >>> text, pts = random_graph_surface(np.random.default_rng(0), 5, 3)
+    >>> import algcl
+    >>> terms = factor_polynomials(algcl.parse(text))[0]
+    >>> all(sum(c * math.prod(x**k for x, k in zip(p, e)) for e, c in terms.items()) == 0 for p in pts)
+    True
+    """
+    n = 3
+    # Above degree 8 a dense P in three variables passes algcl's limit on the work of its ray
+    # coefficients: u_1, u_2 then mix x and y only (P is dense in x, y and linear in z).
+    mixed = n if degree <= 8 else n - 1
+    while True:  # a unimodular M with small entries: a product of elementary shears
+        M = np.eye(n, dtype=np.int64)
+        for _ in range(6):
+            i, j = rng.choice(mixed, 2, replace=False)
+            M[i] += int(rng.choice([-1, 1])) * M[j]
+        if mixed < n:
+            M[n - 1, :n - 1] = rng.integers(-1, 2, n - 1)
+        if np.abs(M).max() <= 3:
+            break
+    Minv = np.rint(np.linalg.inv(M)).astype(np.int64)
+    assert (Minv @ M == np.eye(n)).all()
+    coeffs = {}
+    for i in range(degree + 1):
+        for j in range(degree + 1 - i):
+            value = int(rng.integers(-8, 9))
+            if i + j == degree and value == 0:
+                value = 1
+            if value:
+                coeffs[(i, j)] = Fraction(value, 8)
+
+    def F(u1: Fraction, u2: Fraction) -> Fraction:
+        return sum(c * u1**i * u2**j for (i, j), c in coeffs.items())
+
+    def linear(row) -> str:
+        return "(" + " + ".join(f"{int(a)}*{v}" for a, v in zip(row, "xyz") if a) + ")"
+
+    u1, u2, u3 = (linear(M[k]) for k in range(n))
+
+    def horner(values: list[str], var: str) -> str:  # values[0] + var (values[1] + var (...))
+        out = values[-1]
+        for v in reversed(values[:-1]):
+            out = f"{v} + {var}*({out})"
+        return out
+
+    inner = [horner([str(coeffs.get((i, j), 0)) for j in range(degree + 1 - i)], u2)
+             for i in range(degree + 1)]
+    text = f"{u3} + {horner([f'({c})' for c in inner], u1)} = 0"
+    points: list[tuple[Fraction, ...]] = []
+    r2 = Fraction(float(radius)) ** 2
+    grid = grid or 2 ** max(1, 22 // degree)
+    for _ in range(50 * count):
+        if len(points) >= count:
+            break
+        a, b = (Fraction(int(v), grid) for v in rng.integers(-2 * grid, 2 * grid + 1, 2))
+        u = [a, b, -F(a, b)]
+        x = tuple(sum(int(Minv[i][k]) * u[k] for k in range(n)) for i in range(n))
+        if sum(v * v for v in x) <= r2 and x not in points:
+            points.append(x)
+    return text, points
+
+
+def surface_tangent_rays(scene: Scene, rng: np.random.Generator, count: int, radius: float | None = None,
+                         params: dict | None = None, **options) -> TangentRays:
+    """`tangent_rays` for *scene*'s surface (its largest irreducible factor, as the kernels draw
+    it), about the centre of the scene's clip ball, within *radius* (default: the clip radius)."""
+    view = scene.view("clip")
+    clip = float(np.ravel(view)[0]) if view is not None else 1.0
+    parts = factor_polynomials(scene, params)
+    terms = max(parts, key=lambda t: max(sum(e) for e in t))
+    center = options.pop("center", None)
+    if center is None:
+        c = scene.view("center")
+        center = None if c is None else [float(x) for x in np.ravel(c)]
+    return tangent_rays(terms, rng, count, clip if radius is None else radius, center, **options)
+
+
 # --- Truth and comparison -----------------------------------------------------------------------------
 
 def surface_name(scene: Scene) -> str:
