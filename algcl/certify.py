@@ -607,7 +607,8 @@ def tangent_rays(exact_terms: Mapping[tuple[int, ...], Fraction | int], rng: np.
         m = [round(Fraction(float(x)) / grid) * grid for x in m]
         o = [shift[i] + sum(mj * row[i] for mj, row in zip(m, basis)) for i in range(n)]
         away = math.dist([float(x) for x in o], pf)
-        if not reach / 4 <= away <= 4 * reach or (clip is not None and abs(away - reach) > 0.01 * clip):
+        miss = math.dist([float(x) for x in o], pf - reach * w)
+        if miss > (reach / 4 if clip is None else 0.01 * clip):
             continue  # the grid is too coarse for this point's lattice to land near the target
         D = [odd * (numer[i] - b * o[i]) for i in range(n)]  # p - o = D / (b q)
         norm = math.sqrt(sum(float(x) ** 2 for x in D))
