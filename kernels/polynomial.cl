@@ -87,32 +87,71 @@ realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW 
     return SELECT((real)0.5 * (lo + hi), exact, found);
 }
 
+/* How far off the real axis rounding may move a double root of a polynomial of this degree, in
+ * the units of its interval (0, 1]: LOST_PAIR_WIDTH at degree 4 and below. In double the
+ * coefficients a ray yields carry rounding that grows like 2^degree against their values (the
+ * Taylor expansion's binomial sums, and P's terms cancelling where a ray starts near the surface),
+ * and a double root's pair moves by its square root: 2^((degree - 4) / 2) LOST_PAIR_WIDTH, up to
+ * degree 16 (6.4e-5). Measured on exactly tangent rays (algcl.certify.tangent_rays), the pair's
+ * width in a kernel's interval reaches 2.1e-7 at degree 3, 1.1e-6 at 4, 1.4e-6 at 6 to 12 and
+ * 2.3e-5 at 16 (Chmutov's 16-ic on chords of its clip sphere). In float the width stays
+ * LOST_PAIR_WIDTH (wider ones took near misses for hits). */
+real lost_pair_width(int degree)
+{
+#ifdef REAL_DOUBLE
+    return (real)LOST_PAIR_WIDTH * sqrt(ldexp((real)1, clamp(degree, 4, 16) - 4));
+#else
+    return (real)LOST_PAIR_WIDTH;
+#endif
+}
+
+/* Whether p (value v at its critical point x, where p'' is d2) has a double root there as far as
+ * rounding can tell. Two bounds: the complex pair x +- sqrt(-v / c2), c2 = d2 / 2, lies within
+ * lost_pair_width(degree) of the real axis (two real roots that close count too), and p is zero
+ * within the rounding of evaluating it (zero_within_rounding_lanes). In float both must hold (the
+ * pair test alone took shallow extrema for roots, the value test alone 10% of Steiner's random
+ * rays). In double either suffices: the rounding of the coefficients themselves (eps times P's
+ * terms along the ray, which the solver does not see) exceeds the rounding of evaluating p by up
+ * to 1e7 on tangent rays (a_0 = P(o) cancels where a ray starts near the surface), so a pair that
+ * close is a tangency whatever p's value; and where p is flat (p'' small against p's terms, near a
+ * parabolic point) rounding moves a pair whose value it cannot tell from zero farther than that. A
+ * ray passing that close to a tangency is reported as touching it. */
+maskW double_root_within_rounding_lanes(const realW *a, int degree, realW x, realW v, realW d2)
+{
+    const real w = lost_pair_width(degree);
+    const maskW near = fabs(v) <= (real)0.5 * fabs(d2) * w * w;
+#ifdef REAL_DOUBLE
+    return near || zero_within_rounding_lanes(a, degree, x);
+#else
+    return near && zero_within_rounding_lanes(a, degree, x);
+#endif
+}
+
 /* A double root of p in [lo, hi] that rounding hid (Descartes' rule then counts no sign change
  * there), or NO_ROOT. Rounding either splits a double root into two real roots closer than the
  * transforms can resolve or turns it into a complex pair a hair off the axis; either way p has a
- * critical point x (a sign change of p') where p is zero within rounding, and the pair, near
- * x +- sqrt(-p(x) / c2) with c2 = p''(x)/2, lies within LOST_PAIR_WIDTH of the axis. The second
- * test rejects shallow extrema of polynomials whose values are small against their terms. Only
- * intervals narrower than HIDDEN_ROOT_SPAN are searched: a pair is lost from the counts at about
+ * critical point x (a sign change of p'), found by regula falsi, where the rule of
+ * double_root_within_rounding_lanes holds. Only intervals narrower than HIDDEN_ROOT_SPAN times
+ * lost_pair_width(degree) / LOST_PAIR_WIDTH are searched: a pair is lost from the counts at about
  * its distance from the axis, and wider searches took near misses for hits (measured on the
- * certified suite: in float, 1.2e-3 lost 0.3% of Steiner's random rays and 1.5e-4 two thirds of
- * the tangent rays; in double, 5e-7 missed Steiner's double lines, 4e-6 finds them all).
- * In the lanes of `todo`. */
+ * certified suite at degree <= 4: in float, 1.2e-3 lost 0.3% of Steiner's random rays and 1.5e-4
+ * two thirds of the tangent rays; in double, 5e-7 missed Steiner's double lines, 4e-6 finds them
+ * all). In the lanes of `todo`. */
 realW hidden_double_root_lanes(const realW *a, int degree, realW lo, realW hi, real tol, maskW todo)
 {
     if (!ANY(todo)) return NO_ROOT;
     realW da[MAXDEG];
     for (int k = 0; k < degree; ++k) da[k] = (k + 1) * a[k + 1];
     const realW flo = horner_lanes(da, degree - 1, lo), fhi = horner_lanes(da, degree - 1, hi);
-    const maskW search = todo && !(hi - lo > HIDDEN_ROOT_SPAN) && degree >= 2 && flo != 0 && fhi != 0
+    const real span = (real)HIDDEN_ROOT_SPAN * (lost_pair_width(degree) / (real)LOST_PAIR_WIDTH);
+    const maskW search = todo && !(hi - lo > span) && degree >= 2 && flo != 0 && fhi != 0
                          && (flo < 0) != (fhi < 0);
     if (!ANY(search)) return NO_ROOT;
     realW d2;
     const realW x = illinois_root_lanes(da, degree - 1, lo, hi, flo, fhi, (realW)tol, search);
     horner_with_derivative_lanes(da, degree - 1, x, &d2);
     const realW v = horner_lanes(a, degree, x);
-    const maskW near = fabs(v) <= (real)0.5 * fabs(d2) * (real)LOST_PAIR_WIDTH * (real)LOST_PAIR_WIDTH;
-    return SELECT((realW)NO_ROOT, x, search && near && zero_within_rounding_lanes(a, degree, x));
+    return SELECT((realW)NO_ROOT, x, search && double_root_within_rounding_lanes(a, degree, x, v, d2));
 }
 
 /* p = a[0..degree] in the lanes of m, the constant 1 elsewhere: a polynomial without roots, which

@@ -13,8 +13,8 @@
  * values within a few ulps of zero count as zero so such hits are kept.
  *
  * The answer is then checked, because formulas lose roots where two sheets cross (a double root
- * that rounding made complex): no complex pair within LOST_PAIR_WIDTH of the axis may come before
- * it (for a miss: none in (0, 1]), and a root must be zero within rounding or within tol of p's
+ * that rounding made complex): no complex pair within 4 lost_pair_width(DEG) of the axis may come
+ * before it (for a miss: none in (0, 1]), and a root must be zero within rounding or within tol of p's
  * zero by a Newton step (a Descartes count on the interval before the answer would count the
  * complex pairs in a lens about the interval, far more than the lost ones). A ray that fails the
  * check, or whose leading coefficient is
@@ -70,10 +70,13 @@ realW SOLVER_FN(sqrt_near_zero)(realW v, realW scale)
 }
 
 /* In the lanes of `pair`, a complex pair re +- i im of p: keep in *lost the smallest real part in
- * (0, 1] of a pair within LOST_PAIR_WIDTH of the axis (a double root rounding may have made complex). */
+ * (0, 1] of a pair within 4 lost_pair_width(DEG) of the axis (a double root rounding may have made
+ * complex; the isolator it goes to applies polynomial.cl's rule, double_root_within_rounding_lanes,
+ * whose pair bound a flat tangency's value bound can pass: Kummer's tangent rays had pairs at
+ * 1.04-1.13 widths). */
 void SOLVER_FN(note_pair)(realW re, realW im, maskW pair, realW *lost)
 {
-    *lost = SELECT(*lost, fmin(*lost, re), pair && fabs(im) <= (real)LOST_PAIR_WIDTH && re > 0 && re <= 1);
+    *lost = SELECT(*lost, fmin(*lost, re), pair && fabs(im) <= 4 * lost_pair_width(DEG) && re > 0 && re <= 1);
 }
 
 /* The roots of c2 x^2 + c1 x + c0 (c2 != 0), shifted by *shift*, in r[0..1] (stable form: no

@@ -28,9 +28,10 @@
  * Limits. The method sees a root of p only as a sign change between critical points. A root of even
  * multiplicity (a tangent ray, a ray through a double curve) has none: it is a critical point where
  * p is zero, and rounding makes it a near miss about as often as a crossing pair. Such a critical
- * point is reported as a root when p there is zero within rounding (zero_within_rounding_lanes
- * from polynomial.cl) and the complex pair it stands for lies within YUKSEL_PAIR_WIDTH of the real axis
- * (lost_double_root); a true near miss that close is reported as a hit. Other multiplicities: a
+ * point is reported as a root by the isolators' rule (double_root_within_rounding_lanes in
+ * polynomial.cl: the complex pair it stands for lies within lost_pair_width(DEG) of the real axis,
+ * and, in float, p there is zero within rounding; in double either suffices), in lost_double_root;
+ * a true near miss that close is reported as a hit. Other multiplicities: a
  * triple root has a sign change and is found like a simple one, to ~ eps^(1/3). A close pair of
  * simple roots needs the critical point between them resolved, two critical points too close to tell
  * apart can merge two monotonic intervals (a tiny wiggle of p is then not resolved), and a simple
@@ -40,10 +41,11 @@
  * root of p, each by several Newton steps, where the isolators need a few Taylor shifts.
  */
 
-/* How far off the real axis a double root may be pushed and still be reported (see
- * lost_double_root). Measured on the certified suite: in double, 1e-7 (solve_descartes.cl's
- * LOST_PAIR_WIDTH) finds 95.9% of the rays through Steiner's double lines, 1e-6 to 1e-2 100%, with no
- * false hit; in float, 3e-4 keeps the ball's agreement at 99.5% on Steiner, 1e-3 drops it to 98.5%. */
+/* How far off the real axis a double root of the quadratic (DEG 2) may be pushed and still be
+ * reported; higher degrees take lost_pair_width (polynomial.cl). Measured on the certified suite:
+ * in double, 1e-7 finds 95.9% of the rays through Steiner's double lines, 1e-6 to 1e-2 100%, with
+ * no false hit; in float, 3e-4 keeps the ball's agreement at 99.5% on Steiner, 1e-3 drops it to
+ * 98.5%. */
 #ifdef REAL_DOUBLE
 #define YUKSEL_PAIR_WIDTH 1e-6
 #define CRITICAL_TOL 1e-7
@@ -114,16 +116,13 @@ void SOLVER_FN(quadratic_roots_inside)(const realW *c, realW *r)
 }
 
 /* Whether p (value v at its critical point x; dp: the coefficients of p') has a double root there
- * that rounding turned into a complex pair: p is zero within rounding at x, and the pair, near
- * x +- sqrt(-v / c2) with c2 = p''(x)/2, is within YUKSEL_PAIR_WIDTH of the real axis. The second
- * test rejects the shallow extrema of polynomials whose values are small against their terms (in
- * float, zero_within_rounding alone gave 10% false hits on Steiner's surface). */
+ * that rounding turned into a complex pair or a near miss: double_root_within_rounding_lanes
+ * (polynomial.cl) with p''(x) from dp. */
 maskW SOLVER_FN(lost_double_root)(const realW *a, const realW *dp, realW x, realW v)
 {
     realW d2;
     horner_with_derivative_lanes(dp, DEG - 1, x, &d2);
-    return fabs(v) <= (real)0.5 * fabs(d2) * (real)YUKSEL_PAIR_WIDTH * (real)YUKSEL_PAIR_WIDTH
-           && zero_within_rounding_lanes(a, DEG, x);
+    return double_root_within_rounding_lanes(a, DEG, x, v, d2);
 }
 
 /* Whether Descartes' rule of signs excludes roots of p in (0, 1): the transform (x+1)^n p(1/(x+1))
