@@ -3,7 +3,8 @@ rays whose first root is the exact double root of the tangency that each solver 
 (|t - t_true| <= 1e-4 max(1, |t_true|), `Comparison.rel_errors`), in double precision, with
 Scene.intersect's default interval (0, inf] from origins 2 units from the tangent point and on the
 clip sphere's chord (t in (0, 1]), as a render meets it. Rays on which another root comes first
-are counted apart: the share whose first root (simple or not) is found to 1e-4.
+are counted apart (a double root elsewhere, and simple roots): the share whose first root is found
+to 1e-4, a miss counting as found where there is no root.
 
     python benchmarks/tangents.py                      # every surface below, 200 rays a set
     python benchmarks/tangents.py --surfaces torus kummer --solvers bernstein --rays 500
@@ -60,7 +61,8 @@ def solvers_for(scene: algcl.Scene) -> list[str]:
 
 
 def measure(name: str, count: int, solvers: list[str] | None, lanes: int | None) -> list[tuple]:
-    """(surface, degree, set, solver, tangent-first rays, share found, other rays, share found)."""
+    """(surface, degree, set, solver, then rays and share found for: the tangency first, another
+    double root first, a simple root first)."""
     out = []
     for clip in (False, True):
         scene, rays, tmax = tangent_case(name, count, clip)
@@ -73,17 +75,22 @@ def measure(name: str, count: int, solvers: list[str] | None, lanes: int | None)
                                 reference=truth, lanes=lanes)
             close = c.rel_errors <= 1e-4
             close |= ~c.true_hit & ~c.got_hit
-            other = ~first & c.checked
-            out.append((name, scene.surface.max_part_degree, "clip chord" if clip else "(0, inf]", solver,
-                        int(first.sum()), float(close[first].mean()) if first.any() else float("nan"),
-                        int(other.sum()), float(close[other].mean()) if other.any() else float("nan")))
+            multiple = ~first & c.checked & (c.multiplicity >= 2)  # a double root elsewhere comes first
+            simple = c.checked & ~first & ~multiple
+            row = [name, scene.surface.max_part_degree, "clip chord" if clip else "(0, inf]", solver]
+            for mask in (first, multiple, simple):
+                row += [int(mask.sum()), float(close[mask].mean()) if mask.any() else float("nan")]
+            out.append(tuple(row))
             print(f"| {' | '.join(_cells(out[-1]))} |", flush=True)
     return out
 
 
 def _cells(row) -> list[str]:
-    name, degree, kind, solver, n, share, m, other = row
-    return [name, str(degree), kind, solver, str(n), f"{100 * share:.1f}%", str(m), f"{100 * other:.1f}%"]
+    name, degree, kind, solver, *counts = row
+    cells = [name, str(degree), kind, solver]
+    for n, share in zip(counts[::2], counts[1::2]):
+        cells += [str(n), "-" if n == 0 else f"{100 * share:.1f}%"]
+    return cells
 
 
 def main() -> None:
@@ -94,9 +101,9 @@ def main() -> None:
     ap.add_argument("--lanes", type=int, default=None, help="rays per work-item (default: the device's)")
     args = ap.parse_args()
     print(run_header(detail=f"{args.rays} tangent rays a set, double, lanes {args.lanes or 'auto'}"))
-    print("| surface | degree | interval | solver | tangency first | found to 1e-4 | other rays "
-          "| first root found |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| surface | degree | interval | solver | tangency first | found to 1e-4 | other double first "
+          "| found | simple first | found |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     start = time.process_time()
     for name in args.surfaces:
         measure(name, args.rays, args.solvers, args.lanes)

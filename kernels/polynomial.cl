@@ -131,19 +131,23 @@ maskW double_root_within_rounding_lanes(const realW *a, int degree, realW x, rea
  * there), or NO_ROOT. Rounding either splits a double root into two real roots closer than the
  * transforms can resolve or turns it into a complex pair a hair off the axis; either way p has a
  * critical point x (a sign change of p'), found by regula falsi, where the rule of
- * double_root_within_rounding_lanes holds. Only intervals narrower than HIDDEN_ROOT_SPAN times
- * lost_pair_width(degree) / LOST_PAIR_WIDTH are searched: a pair is lost from the counts at about
- * its distance from the axis, and wider searches took near misses for hits (measured on the
- * certified suite at degree <= 4: in float, 1.2e-3 lost 0.3% of Steiner's random rays and 1.5e-4
- * two thirds of the tangent rays; in double, 5e-7 missed Steiner's double lines, 4e-6 finds them
- * all). In the lanes of `todo`. */
+ * double_root_within_rounding_lanes holds. Only intervals narrower than HIDDEN_ROOT_SPAN g^2 are
+ * searched, g = lost_pair_width(degree) / LOST_PAIR_WIDTH (1 up to degree 4, 64 at 16): a pair is
+ * lost from the counts at about its distance from the axis where the transformed coefficients are
+ * exact, and wider searches took near misses for hits (measured on the certified suite at degree
+ * <= 4: in float, 1.2e-3 lost 0.3% of Steiner's random rays and 1.5e-4 two thirds of the tangent
+ * rays; in double, 5e-7 missed Steiner's double lines, 4e-6 finds them all); above degree 4 the
+ * subdivided coefficients' own rounding hides a pair on intervals wider than that (at degree 16, one
+ * tangent ray in 66 with a span of 4e-6 g on chords of Chmutov's clip sphere). In the lanes of
+ * `todo`. */
 realW hidden_double_root_lanes(const realW *a, int degree, realW lo, realW hi, real tol, maskW todo)
 {
     if (!ANY(todo)) return NO_ROOT;
     realW da[MAXDEG];
     for (int k = 0; k < degree; ++k) da[k] = (k + 1) * a[k + 1];
     const realW flo = horner_lanes(da, degree - 1, lo), fhi = horner_lanes(da, degree - 1, hi);
-    const real span = (real)HIDDEN_ROOT_SPAN * (lost_pair_width(degree) / (real)LOST_PAIR_WIDTH);
+    const real growth = lost_pair_width(degree) / (real)LOST_PAIR_WIDTH;
+    const real span = (real)HIDDEN_ROOT_SPAN * growth * growth;
     const maskW search = todo && !(hi - lo > span) && degree >= 2 && flo != 0 && fhi != 0
                          && (flo < 0) != (fhi < 0);
     if (!ANY(search)) return NO_ROOT;

@@ -11,6 +11,9 @@
  * of simple roots a remainder below STURM_ZERO makes it count them once. A count that p's own signs
  * contradict (p changes sign between 0 and the interval taken as the first root's, or between 0
  * and 1 when the counts say no root) sends the ray to the Bernstein isolator (solve_bernstein.cl).
+ * So does a count of no root where Descartes' rule on (0, 1) leaves room for some: rounding can turn
+ * a double root into a complex pair whose remainder is above STURM_ZERO (tangent rays at degree 16:
+ * 36% of them were lost so), and the isolator's search for hidden double roots finds it.
  *
  * Lane-synchronous (kernels/lanes.cl): every lane builds its own sequence and bisects its own
  * interval at once, until the packet's last lane has its answer. The lanes' sequences differ in
@@ -108,6 +111,20 @@ intW SOLVER_FN(sturm_sign_changes)(realW seq[DEG + 1][DEG + 1], const intW *deg,
     return changes;
 }
 
+/* Whether Descartes' rule of signs leaves room for roots of p in (0, 1): the transform
+ * (x+1)^n p(1/(x+1)) (reversal, then a Taylor shift: n(n+1)/2 additions) has a sign variation. A
+ * complex pair near the real axis inside (0, 1) (in Obreschkoff's lens) gives two: a double root
+ * that rounding made complex, which the sequence counts as no root at all. */
+maskW SOLVER_FN(may_hold_roots)(const realW *a)
+{
+    realW b[DEG + 1];
+    UNROLL for (int k = 0; k <= DEG; ++k) b[k] = a[DEG - k];
+    UNROLL for (int i = 0; i < DEG; ++i)
+        UNROLL for (int j = DEG - 1; j >= i; --j)
+            b[j] += b[j + 1];
+    return sign_variations_lanes(b, DEG) > 0;
+}
+
 /* Whether p's values contradict "no root of p in (0, x)": its sign at 0 and at x differ. */
 maskW SOLVER_FN(sign_change_before)(const realW *a, realW x)
 {
@@ -126,6 +143,10 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
     maskW active = count >= 2;
     const maskW none = active && vlo - vhi <= 0;
     maskW fallback = none && SOLVER_FN(sign_change_before)(a, (realW)1);
+    /* No root counted and none contradicting it: a hidden double root is still possible where
+     * Descartes' rule cannot exclude roots; the Bernstein isolator searches for it. */
+    const maskW unsure = none && !fallback;
+    if (ANY(unsure)) fallback = fallback || (unsure && SOLVER_FN(may_hold_roots)(a));
     active = active && !none;
     maskW bisecting = active;
     for (int it = 0; it < 200 && ANY(bisecting); ++it) {

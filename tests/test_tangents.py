@@ -166,18 +166,21 @@ def test_the_generator_on_a_given_polynomial():
 @pytest.mark.parametrize("clip", [False, True], ids=["open", "clip"])
 @pytest.mark.parametrize("name, solver", solver_cases())
 def test_tangent_rays_find_the_double_root(name, solver, clip, device, lanes):
-    """The tangency, where it is the first root, found to 1e-4 on >= 99% of the rays; the rays whose
-    first root is another (simple, or a double root elsewhere) held to the same bar."""
+    """The tangency, where it is the first root, found to 1e-4 on >= 99% of the rays, and so every
+    multiple first root (the tangency, or a double root elsewhere: a bitangent, a double curve); the
+    rays whose first root is simple held to the same bar."""
     rays, tmax, truth = case(name, clip)
     s = scene(name)
     c = certify.compare(s, rays.origins, rays.directions, solver, "double", 0.0, tmax, reference=truth,
                         device=device, lanes=lanes)
     first = rays.first(truth)
+    multiple = first | (c.checked & (c.multiplicity >= 2))
+    simple = c.checked & ~multiple
     message = c.report(RTOL, RTOL)
-    assert found(c, first) >= BAR, f"tangency first: {found(c, first):.1%} found\n{message}"
-    other = ~first & c.checked
-    if other.any():
-        assert found(c, other) >= BAR, f"other first roots: {found(c, other):.1%} found\n{message}"
+    for label, mask in (("tangency first", first), ("multiple first roots", multiple),
+                        ("simple first roots", simple)):
+        if mask.any():
+            assert found(c, mask) >= BAR, f"{label}: {found(c, mask):.1%} of {mask.sum()} found\n{message}"
 
 
 @pytest.mark.usefixtures("needs_double")
