@@ -16,6 +16,10 @@ The API, smallest first:
 * `root_condition(terms, o, d, t, t0)`: how many digits rounding can cost that root.
 * `tangent_to_sphere`: rays exactly tangent to a sphere (exact lattice arithmetic); `Rays` and the
   other ray makers, `through_ball`, `aimed_at` and `from_camera`, are `algcl.rays`'s, named here too.
+* `tangent_rays(terms, rng, count, ...)` -> `TangentRays`: rays exactly tangent to any surface at
+  rational points (`surface_points` finds them on lines; `surface_tangent_rays` for a scene;
+  `random_graph_surface` makes a random dense surface with its points); `TangentRays.first(truth)`
+  says on which rays the tangency is the first root.
 * `truth(scene, o, d, ...)` -> `Truth`: per-ray first roots, reusable across solvers
   (`factor_polynomials(scene)` gives the exact factors it solves).
 * `compare(scene, o, d, solver, precision, ...)` -> `Comparison`: agreement, errors, `failures()`,
