@@ -11,9 +11,10 @@
  * of simple roots a remainder below STURM_ZERO makes it count them once. A count that p's own signs
  * contradict (p changes sign between 0 and the interval taken as the first root's, or between 0
  * and 1 when the counts say no root) sends the ray to the Bernstein isolator (solve_bernstein.cl).
- * So does a count of no root where Descartes' rule on (0, 1) leaves room for some: rounding can turn
- * a double root into a complex pair whose remainder is above STURM_ZERO (tangent rays at degree 16:
- * 36% of them were lost so), and the isolator's search for hidden double roots finds it.
+ * So does a count of no root where Descartes' rule on (0, 1) leaves room for some, and a root s found
+ * where the rule leaves room for some in (0, s): rounding can turn a double root into a complex pair
+ * whose remainder is above STURM_ZERO (tangent rays at degree 16: 36% of them were lost so), and the
+ * isolator's search for hidden double roots finds it.
  *
  * Lane-synchronous (kernels/lanes.cl): every lane builds its own sequence and bisects its own
  * interval at once, until the packet's last lane has its answer. The lanes' sequences differ in
@@ -177,6 +178,17 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
     const maskW contradicted = active && SOLVER_FN(sign_change_before)(a, lo);
     fallback = fallback || contradicted;
     result = SELECT(result, (real)0.5 * (lo + hi), active && !contradicted);
+    /* A root found at s: the counts say none before it, but a double root there may have been lost
+     * to rounding as above; where Descartes' rule on (0, r), r = (1 - 2^-10) s (p(r x) on (0, 1),
+     * the interval ending short of s so that s's own sign change does not count), leaves room for
+     * roots, the isolator decides. */
+    const maskW found = result <= 1 && !fallback;
+    if (ANY(found)) {
+        realW q[DEG + 1], power = 1;
+        const realW r = result * (1 - (real)0.0009765625);
+        UNROLL for (int k = 0; k <= DEG; ++k, power *= r) q[k] = a[k] * power;
+        fallback = fallback || (found && SOLVER_FN(may_hold_roots)(q));
+    }
     if (ANY(fallback)) {
         realW p[DEG + 1];
         only_in_lanes(a, DEG, fallback, p);
