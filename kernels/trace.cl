@@ -22,9 +22,16 @@ realW first_hit(const realW *o, const realW *d, realW t0, realW t1, __global con
 
 /* In the lanes of m, whether a root found at t on factor `part` is none: at x = o + t d, the
  * first-order distance to the factor's zero set, |P(x)| / |grad P(x)|, exceeds the length of the
- * segment [lo, hi] about t (where no root was found). At a root, simple or multiple, tangent or
- * singular, rounding keeps |P| / |grad P| a rounding's width or leaves it 0 / 0 (not counted); a
- * root that cancellation on a long piece made up is where P is far from zero. */
+ * segment [lo, hi] about t (where no root was found) or CONFIRM_DISTANCE of 1 + |x|. At a root,
+ * simple or multiple, tangent or singular, rounding keeps |P| / |grad P| near a rounding's width
+ * (a double root's split moves P by its rounding only) or leaves it 0 / 0 (not counted); a root
+ * that cancellation on a long piece made up, or a complex pair a visible distance off the surface,
+ * is where P is far from zero. */
+#ifdef REAL_DOUBLE
+#define CONFIRM_DISTANCE 1e-6
+#else
+#define CONFIRM_DISTANCE 1e-3
+#endif
 maskW no_root_near(const realW *o, const realW *d, realW lo, realW hi, realW t, intW part,
                    __global const real *prm, maskW m)
 {
@@ -34,7 +41,8 @@ maskW no_root_near(const realW *o, const realW *d, realW lo, realW hi, realW t, 
         still[i] = 0;
     }
     surface_gradient(part, x, prm, g);
-    const realW slope = sqrt(dot_lanes(g, g)), span = (hi - lo) * sqrt(dot_lanes(d, d));
+    const realW slope = sqrt(dot_lanes(g, g));
+    const realW span = fmin((hi - lo) * sqrt(dot_lanes(d, d)), (real)CONFIRM_DISTANCE * (1 + sqrt(dot_lanes(x, x))));
     maskW none = MASK_FALSE;
     for (int k = 0; k < NPARTS; ++k) {
         const maskW here = m && part == k;

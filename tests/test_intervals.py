@@ -54,18 +54,23 @@ def test_origins_inside_find_the_root_ahead(name, device, lanes):
                              for i in np.flatnonzero(wrong)[:3]]
 
 
+FAR = [("barth-sextic", "auto"), ("kummer", "auto"),
+       *[(name, solver) for name in ("endrass-octic", "chmutov-16")
+         for solver in ("bernstein", "descartes", "sturm")]]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["barth-sextic", "kummer"])
-def test_far_origins_find_the_first_root(name, device):
-    """Rays from 300 and 10^4 units aimed near the surface: the interval's pieces keep the
-    coefficients well conditioned however far the start."""
+@pytest.mark.parametrize("name, solver", FAR)
+def test_far_origins_find_the_first_root(name, solver, device):
+    """Rays from 300, 1000 and 10^4 units aimed near the surface: the interval's pieces keep the
+    coefficients well conditioned however far the start, and each root is confirmed where it lies."""
     scene = algcl.load(name)
     rng = np.random.default_rng(zlib.crc32(f"far {name}".encode()))
-    for distance in (300.0, 1e4):
+    for distance in (300.0, 1000.0, 1e4):
         u = rng.normal(size=(150, 3))
         o = u / np.linalg.norm(u, axis=1)[:, None] * distance
         d = -o + rng.normal(size=(150, 3)) * 2
-        t = scene.intersect(o, d, lanes=None, device=device)
+        t = scene.intersect(o, d, solver=solver, lanes=None, device=device)
         wrong = _wrong(scene, o, d, t)
         assert not wrong.any(), (distance, [(o[i].round(3).tolist(), t[i])
                                             for i in np.flatnonzero(wrong)[:3]])
@@ -150,20 +155,3 @@ def test_roots_are_confirmed_where_they_lie(solver, device):
             continue
         t = scene.intersect([o], [d], solver=solver, device=device)
         assert not _wrong(scene, np.array([o]), np.array([d]), t).any(), (name, t)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["endrass-octic", "chmutov-16"])
-@pytest.mark.parametrize("solver", ["bernstein", "descartes", "sturm"])
-def test_far_origins_every_solver(name, solver, device):
-    """Rays from 300 and 1000 units aimed within 2 units of the centre, every isolator."""
-    scene = algcl.load(name)
-    rng = np.random.default_rng(zlib.crc32(f"far every {name}".encode()))
-    for distance in (300.0, 1000.0):
-        u = rng.normal(size=(200, 3))
-        o = u / np.linalg.norm(u, axis=1)[:, None] * distance
-        d = -o + rng.normal(size=(200, 3)) * 2
-        t = scene.intersect(o, d, solver=solver, lanes=None, device=device)
-        wrong = _wrong(scene, o, d, t)
-        assert not wrong.any(), (distance, [(o[i].round(3).tolist(), t[i])
-                                            for i in np.flatnonzero(wrong)[:3]])
