@@ -432,7 +432,8 @@ def _bench(args) -> None:
         result = _bench_devices(args, solvers, precisions)
     else:
         threads = parse_threads(args.threads) if args.threads else (None,)
-        result = bench(args.surfaces or None, args.size or 1024, args.runs, solvers, precisions, args.device,
+        size = 1024 if args.size is None else args.size
+        result = bench(args.surfaces or None, size, args.runs, solvers, precisions, args.device,
                        threads, args.degree_sweep, args.resolution_sweep)
         print(report(result))
     if args.json:
@@ -452,7 +453,8 @@ def _bench_devices(args, solvers: list[str], precisions: list[str]) -> dict:
         verb = "work" if len(single) > 1 else "works"
         raise AlgclError(f"{shown} {verb} on one device only, not with --device {args.device}: name one "
                          f"device, or leave out {shown}")
-    result = bench_devices(args.surfaces or None, args.size or DEVICE_SIZE, args.runs, solvers, precisions,
+    size = DEVICE_SIZE if args.size is None else args.size
+    result = bench_devices(args.surfaces or None, size, args.runs, solvers, precisions,
                            args.device, command=shlex.join(["algcl", *args.argv]))
     print(devices_table(result))
     return result

@@ -99,7 +99,8 @@ realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW 
 real lost_pair_width(int degree)
 {
 #ifdef REAL_DOUBLE
-    return (real)LOST_PAIR_WIDTH * sqrt(ldexp((real)1, clamp(degree, 4, 16) - 4));
+    const int above = (degree < 4 ? 4 : degree > 16 ? 16 : degree) - 4; /* 0 to 12 */
+    return (real)LOST_PAIR_WIDTH * sqrt((real)(1 << above));
 #else
     return (real)LOST_PAIR_WIDTH;
 #endif
