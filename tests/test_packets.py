@@ -166,7 +166,8 @@ def test_cos_third_acos_error_bound(request, device, lanes, precision):
 
 
 STACK_FAST = (("kummer", "bernstein"), ("torus", "descartes"))
-STACK_CASES = [*STACK_FAST, ("sphere", "descartes"), ("barth-sextic", "bernstein"), ("chmutov-16", "bernstein")]
+STACK_CASES = [*STACK_FAST, ("sphere", "descartes"), ("barth-sextic", "bernstein"),
+               ("chmutov-16", "bernstein")]
 
 
 @pytest.mark.parametrize("name, solver", [c if c in STACK_FAST else pytest.param(*c, marks=SLOW)
