@@ -64,14 +64,17 @@ maskW no_root_near(const realW *o, const realW *d, realW lo, realW hi, realW t, 
  * root moves there to what the precision resolves about it. Where the segment shows no root, the
  * piece's root stands if it may be one (a double root that rounding splits into a complex pair,
  * finer than the segment's tolerance sees) and is dropped if it cannot (`no_root_near`); the
- * search then goes on past the segment. */
+ * search then goes on past the segment, in the same piece up to CONFIRM_RETRIES times (a piece whose
+ * coefficients make up one root after another is given up: the next piece starts afresh). */
 #define CONFIRM_LEVELS 10
+#define CONFIRM_RETRIES 4
 realW first_hit_in_pieces(const realW *o, const realW *d, realW t0, realW t1, __global const real *prm,
                           real tol, int pieces, int confirm, intW *part)
 {
     if (pieces == 1 && !confirm) return first_hit(o, d, t0, t1, prm, tol, part);
     realW t = INFINITY, from = t0;
     maskW open = t1 > t0;
+    intW retries = 0;
     const realW step = (t1 - t0) / pieces, h = step * (real)(1.0 / (1 << CONFIRM_LEVELS));
     for (int k = 0; k < pieces && ANY(open);) {
         const realW a = fmax(t0 + k * step, from), b = k == pieces - 1 ? t1 : t0 + (k + 1) * step;
@@ -89,7 +92,8 @@ realW first_hit_in_pieces(const realW *o, const realW *d, realW t0, realW t1, __
             found = SELECT(found, close, moved);
             at = SELECT(at, near, moved);
             from = SELECT(from, hi, made_up);
-            again = made_up && hi < b;
+            again = made_up && hi < b && retries < CONFIRM_RETRIES;
+            retries = SELECT(retries, retries + 1, again);
             hit = hit && !made_up;
         }
         t = SELECT(t, found, hit);
@@ -97,7 +101,10 @@ realW first_hit_in_pieces(const realW *o, const realW *d, realW t0, realW t1, __
         open = open && !hit;
         /* A lane whose made-up root is dropped searches the rest of the same piece; the others
          * find again what they found there. */
-        if (!ANY(again)) ++k;
+        if (!ANY(again)) {
+            ++k;
+            retries = 0;
+        }
     }
     return t;
 }
