@@ -170,7 +170,10 @@ STACK_CASES = [*STACK_FAST, ("sphere", "descartes"), ("barth-sextic", "bernstein
                ("chmutov-16", "bernstein")]
 
 
-@pytest.mark.parametrize("name, solver", [c if c in STACK_FAST else pytest.param(*c, marks=SLOW)
+EXHAUSTIVE = [SLOW, pytest.mark.exhaustive]
+
+
+@pytest.mark.parametrize("name, solver", [c if c in STACK_FAST else pytest.param(*c, marks=EXHAUSTIVE)
                                           for c in STACK_CASES])
 def test_a_stack_of_positions_gives_the_same_bits(name, solver, device, context, packet_width):
     """The isolators' stacks of positions only (`Program.stack_path`, a GPU's choice) rebuild each

@@ -94,6 +94,7 @@ def test_a_png_holds_the_formulas_bytes(tmp_path, alpha):
 
 
 @pytest.mark.slow
+@pytest.mark.exhaustive
 def test_every_float32_from_0_to_1():
     """The bytes of every float32 in [0, 1], about 10^9 of them (a minute of CPU)."""
     end = int(np.array(1.0, np.float32).view(np.uint32)) + 1

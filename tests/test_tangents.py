@@ -96,7 +96,7 @@ def solver_cases() -> list:
         for solver in ["auto", *SOLVERS]:
             if solver != "auto" and SOLVERS[solver] < degree(name):
                 continue
-            marks = [] if (name, solver) in FAST else [pytest.mark.slow]
+            marks = [] if (name, solver) in FAST else [pytest.mark.slow, pytest.mark.exhaustive]
             out.append(pytest.param(name, solver, marks=marks, id=f"{name}-{solver}"))
     return out
 
