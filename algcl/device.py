@@ -32,6 +32,8 @@ from .errors import AlgclError
 
 _contexts: dict[str, object] = {}
 _probed: dict[str, Probe] = {}  # probe key -> what the probe found, in this process
+_probe_hashes: dict[tuple, str] = {}  # (device, probe kernel) -> the probe program's hash, in this process
+_defaults_remembered: set[str] = set()  # the defaults `_remember_default` recorded, in this process
 
 # The OpenCL implementations that install as Python packages without an ICD file the loader can
 # use: the library, relative to the install prefix -> the name of the platform it shows.
@@ -333,12 +335,15 @@ def _remember_default(entry: _Entry) -> None:
         return
     if entry.platform.name.strip() in _added_platforms or not _is_cpu(entry):
         return
+    if entry.index in _defaults_remembered:  # the settings and the libraries are the process's own
+        return
     fingerprint = icd_fingerprint(_environ_before)  # the settings the next process starts with
     record = {"fingerprint": fingerprint, "platform": entry.platform.name.strip(),
               "device": entry.device.name.strip()}
     name = _cache_name("default device|" + fingerprint)
     if cache.load("probe", name) != record:
         cache.store("probe", name, record)
+    _defaults_remembered.add(entry.index)
 
 
 def _check_without_bundled(entry: _Entry | None, failure: AlgclError | None) -> None:
@@ -642,8 +647,11 @@ def probe_key(device) -> str:
     versions, algcl's version and the probe program's content hash."""
     from .version import __version__
 
+    made = (device.int_ptr, PROBE_KERNEL)
+    if made not in _probe_hashes:
+        _probe_hashes[made] = probe_program(device).key()[:16]
     fields = [device.platform.name, device.name, device.driver_version, device.version,
-              f"algcl {__version__}", probe_program(device).key()[:16]]
+              f"algcl {__version__}", _probe_hashes[made]]
     return "|".join(f.strip() for f in fields)
 
 
