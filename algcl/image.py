@@ -45,8 +45,28 @@ class Image:
     # The colour a missed sample contributes to ``rgba``'s RGB (the view's background; black in
     # the depth, normals and mask modes): what a premultiplied or straight write takes out.
     background: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # The render's device encoder (algcl.render.srgb_encoder: RGBA to the 8-bit sRGB of its RGB, the
+    # bytes of algcl.srgb.srgb_bytes), which 8-bit writes use; None: numpy's. Not pickled (a device's
+    # context cannot be): a copy elsewhere encodes with numpy.
+    encoder: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False)
     # What `save` and `_repr_png_` call: algcl.write's, which sets it (not a field of an image).
     writer: ClassVar[Writer | None] = None
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "encoder": None}
+
+    def srgb(self) -> np.ndarray:
+        """The 8-bit sRGB of the RGB (H, W, 3): `algcl.srgb.srgb_bytes`' bytes, by the render's
+        device where it left its encoder.
+
+        >>> Image(np.full((1, 2, 4), 0.5, np.float32), np.zeros((1, 2)), np.zeros((1, 2, 3))).srgb().tolist()
+        [[[188, 188, 188], [188, 188, 188]]]
+        """
+        if self.encoder is not None:
+            return self.encoder(self.rgba)
+        from .srgb import srgb_bytes
+
+        return srgb_bytes(self.rgba[..., :3])
 
     @property
     def width(self) -> int:

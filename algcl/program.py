@@ -41,7 +41,7 @@ DEFAULT_TOLERANCE = {"float": 1e-6, "double": 1e-12}
 MODES = ("shaded", "depth", "normals", "mask")
 CLIP_SHAPES = ("sphere", "box", "none")
 # The render pieces (kernels/*.cl), in program order; which of them a program holds: Effects.pieces.
-PIECES = ("secondary", "scene", "clip", "shade", "layers", "mirror", "render", "predict")
+PIECES = ("secondary", "scene", "clip", "shade", "layers", "mirror", "render", "predict", "encode")
 # Rays per work-item -> the tile of pixels (columns, rows) they cover: neighbouring rays of a packet
 # meet similar intervals and roots, so lanes stay in step (kernels/lanes.cl).
 TILES = {1: (1, 1), 2: (2, 1), 4: (2, 2), 8: (4, 2), 16: (4, 4)}

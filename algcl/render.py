@@ -87,6 +87,40 @@ def render_inputs(context, dtype, camera: Camera, clip_centre, clip_radius: floa
             for a in (cam, params, lights, material, planes)]
 
 
+def srgb_encoder(context, built):
+    """The *built* render program's ``srgb_bytes`` kernel (kernels/encode.cl) as a function of
+    float32 RGBA (H, W, 4) giving the 8-bit sRGB of its RGB (H, W, 3): `algcl.srgb.srgb_bytes`'
+    bytes, from the same tables, on the device."""
+
+    def encode(rgba: np.ndarray) -> np.ndarray:
+        import pyopencl as cl
+
+        from .srgb import SRGB_BUCKETS, srgb_tables
+
+        rgba = np.ascontiguousarray(rgba, np.float32)
+        out = np.empty((*rgba.shape[:2], 3), np.uint8)
+        count = rgba.shape[0] * rgba.shape[1]
+        if count == 0:
+            return out
+        start, following = srgb_tables()
+        flags = cl.mem_flags
+        queue = cl.CommandQueue(context)
+        src = cl.Buffer(context, flags.READ_ONLY | flags.USE_HOST_PTR, hostbuf=rgba)
+        dst = cl.Buffer(context, flags.WRITE_ONLY | flags.USE_HOST_PTR, hostbuf=out)
+        group = group_items(built, "srgb_bytes")
+        kernel(built, "srgb_bytes")(queue, (-(-count // group) * group,), (group,), src, np.int64(count),
+                                    np.int32(SRGB_BUCKETS), input_buffer(context, start),
+                                    input_buffer(context, following), dst)
+        view, _ = cl.enqueue_map_buffer(queue, dst, cl.map_flags.READ, 0, out.shape, out.dtype)
+        if not np.shares_memory(view, out):  # a device that kept its own copy
+            out[...] = view
+        del view
+        queue.finish()
+        return out
+
+    return encode
+
+
 def coarse_count(size: int) -> int:
     """Points of the coarse grid along a side of *size* pixels (kernels/predict.cl's coarse_count):
     every `COARSE_STEP`-th pixel from the first, and the last.

@@ -41,7 +41,7 @@ from .program import (
     predicts,
     solver_for,
 )
-from .render import Shading, band_rows, primary_hits, render_pixels, run_per_item
+from .render import Shading, band_rows, primary_hits, render_pixels, run_per_item, srgb_encoder
 from .sources import shipped_surfaces as shipped_surfaces
 from .sources import source_at
 from .view import DEFAULTS as DEFAULTS
@@ -278,7 +278,7 @@ class Scene:
         }
         # A missed sample shows the background in the shaded mode, black in the others.
         background = shading.background if effects.mode == "shaded" else (0.0, 0.0, 0.0)
-        return Image(rgba, depth, normal, metadata, tuple(background))
+        return Image(rgba, depth, normal, metadata, tuple(background), srgb_encoder(context, program))
 
     def primary_hits(self, width: int = 512, height: int = 512,
                      **overrides: Any) -> tuple[np.ndarray, np.ndarray]:

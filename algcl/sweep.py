@@ -303,7 +303,8 @@ def write_animation(frames: list[Image], path: str, fps: float = 12.0) -> tuple[
     >>> write_animation(frames, path), os.path.getsize(path) > 0
     ((4, 4), True)
     """
-    from .write import publish, srgb_bytes
+    from .srgb import srgb_bytes
+    from .write import publish
 
     check_animation(path)
     frames = list(frames)

@@ -29,6 +29,17 @@ def test_render_a_shipped_surface_from_any_folder(tmp_path):
     spec = oiio.ImageInput.open(str(tmp_path / "out.png")).spec()
     assert (spec.width, spec.height) == (32, 24)
     assert "of pixels hit" in r.stderr
+    assert "sRGB" in _png_chunks(tmp_path / "out.png")  # the colour space the bytes are in
+
+
+def _png_chunks(path) -> list[str]:
+    """The chunk types of a PNG file, in order."""
+    data, at, found = path.read_bytes(), 8, []
+    while at < len(data):
+        length = int.from_bytes(data[at:at + 4], "big")
+        found.append(data[at + 4:at + 8].decode("ascii"))
+        at += 12 + length
+    return found
 
 
 @SLOW

@@ -209,7 +209,7 @@ def antialiased():
 def test_premultiplied_exr_over_the_background_is_the_opaque_png(antialiased, tmp_path):
     import numpy as np
 
-    from algcl.write import srgb_bytes
+    from algcl.srgb import srgb_bytes
 
     antialiased.save(str(tmp_path / "k.exr"))  # premultiplied: EXR's default
     antialiased.save(str(tmp_path / "k.png"))  # opaque: PNG's default

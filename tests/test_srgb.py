@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from algcl.write import SRGB_BUCKETS, srgb_bytes, srgb_formula, srgb_thresholds
+from algcl.srgb import SRGB_BUCKETS, srgb_bytes, srgb_formula, srgb_thresholds
 
 
 def _neighbours(values: np.ndarray, dtype, count: int) -> np.ndarray:
@@ -103,3 +103,40 @@ def test_every_float32_from_0_to_1():
         x = np.arange(first, min(first + step, end), dtype=np.uint32).view(np.float32)
         mismatched = np.flatnonzero(srgb_bytes(x) != srgb_formula(x))
         assert mismatched.size == 0, f"{x[mismatched[:5]].tolist()}: bytes differ from the formula's"
+
+
+@pytest.fixture(scope="module")
+def rendered(device):
+    """A small render in each precision on the device: its image carries the device's encoder."""
+    from algcl import load
+
+    return {p: load("sphere").render(8, 8, device=device, precision=p) for p in ("float", "double")}
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_the_devices_bytes_are_the_formulas(rendered, precision):
+    """kernels/encode.cl, in a float and a double program, on the float32 values at and around every
+    threshold and bucket edge, random values, and the special ones (NaN, infinities, -0, subnormals)."""
+    image = rendered[precision]
+    assert image.encoder is not None
+    t = srgb_thresholds()
+    edges = np.arange(SRGB_BUCKETS + 1) / SRGB_BUCKETS
+    rng = np.random.default_rng(23)
+    x = np.concatenate([_neighbours(np.concatenate([t, edges, [0.0, 0.0031308, 1.0]]), np.float32, 40),
+                        rng.uniform(-0.1, 1.1, 30_000).astype(np.float32),
+                        np.array([np.nan, -np.inf, np.inf, -0.0, 1e-45, -1e-45, 3.0, -2.0], np.float32)])
+    x = np.resize(x, -(-len(x) // 3) * 3).reshape(1, -1, 3)
+    rgba = np.concatenate([x, np.ones_like(x[..., :1])], axis=2)
+    encoded = image.encoder(rgba)
+    assert encoded.dtype == np.uint8 and encoded.shape == x.shape
+    np.testing.assert_array_equal(encoded, srgb_formula(x))
+    np.testing.assert_array_equal(image.srgb(), srgb_bytes(image.rgba[..., :3]))
+    assert image.encoder(np.zeros((0, 4, 4), np.float32)).shape == (0, 4, 3)
+
+
+def test_an_image_pickles_without_its_encoder(rendered):
+    import pickle
+
+    copy = pickle.loads(pickle.dumps(rendered["double"]))
+    assert copy.encoder is None
+    np.testing.assert_array_equal(copy.srgb(), rendered["double"].srgb())
