@@ -143,14 +143,14 @@ maskW double_root_within_rounding_lanes(const realW *a, int degree, realW x, rea
  * `todo`. */
 realW hidden_double_root_lanes(const realW *a, int degree, realW lo, realW hi, real tol, maskW todo)
 {
-    if (!ANY(todo)) return NO_ROOT;
+    const real growth = lost_pair_width(degree) / (real)LOST_PAIR_WIDTH;
+    const real span = (real)HIDDEN_ROOT_SPAN * growth * growth;
+    const maskW narrow = todo && !(hi - lo > span) && degree >= 2;
+    if (!ANY(narrow)) return NO_ROOT;
     realW da[MAXDEG];
     for (int k = 0; k < degree; ++k) da[k] = (k + 1) * a[k + 1];
     const realW flo = horner_lanes(da, degree - 1, lo), fhi = horner_lanes(da, degree - 1, hi);
-    const real growth = lost_pair_width(degree) / (real)LOST_PAIR_WIDTH;
-    const real span = (real)HIDDEN_ROOT_SPAN * growth * growth;
-    const maskW search = todo && !(hi - lo > span) && degree >= 2 && flo != 0 && fhi != 0
-                         && (flo < 0) != (fhi < 0);
+    const maskW search = narrow && flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0);
     if (!ANY(search)) return NO_ROOT;
     realW d2;
     const realW x = illinois_root_lanes(da, degree - 1, lo, hi, flo, fhi, (realW)tol, search);
