@@ -2,30 +2,31 @@
  * coefficients, its position and its level. A lane indexes its stack by its own count, so a push
  * or a pop copies lane by lane, from the lane's vector into the stack's scalars of that lane and back
  * (lanes.cl's LANE and SET_LANE). Written once for the coefficient and position types, vector and
- * scalar, and the depth:
+ * scalar, the depth, and whether the coefficients are kept (KEEP 1 or 0):
  * RealStack (descartes, bernstein) and LongStack (descartes-fixed's 64-bit integers), MAXDEPTH
  * deep; mixed.cl's PieceStack.
  *
- * With STACK_PATH 1, RealStack keeps only each interval's position and level (LANE_PATH_STACK):
+ * With STACK_PATH 1, RealStack keeps only each interval's position and level (KEEP 0):
  * about (MAXDEPTH x 12 + MAXDEG x 8) bytes a lane in double instead of MAXDEPTH x (MAXDEG + 1) x 8
  * (28 KB at degree 16 and 4 lanes), for devices whose private memory is registers (GPUs). The
  * isolator then rebuilds a popped interval's coefficients from its first interval's by the same
  * bisections that reached it (its `replay`), operation for operation, so both stacks give the
  * same answers bit for bit, at up to MAXDEPTH bisections a pop. */
-#define LANE_STACK(Stack, C, P, C_LANE, P_LANE, LANE_C, LANE_P, SET_LANE_C, SET_LANE_P, DEPTH)    \
+#define LANE_STACK(Stack, C, P, C_LANE, P_LANE, LANE_C, LANE_P, SET_LANE_C, SET_LANE_P, DEPTH, KEEP)    \
 typedef struct {                                                                                    \
-    C_LANE c[DEPTH][MAXDEG + 1][LANES];                                                             \
+    STACK_COEFFICIENTS_##KEEP(C_LANE, DEPTH)                                                        \
     P_LANE pos[DEPTH][LANES];                                                                       \
     int level[DEPTH][LANES];                                                                        \
 } Stack;                                                                                            \
                                                                                                     \
-/* In the lanes of m: c[0..degree], pos and level onto the lane's stack, whose top grows by one. */ \
+/* In the lanes of m: c[0..degree] (where the stack keeps them), pos and level onto the lane's     \
+ * stack, whose top grows by one. */                                                                \
 void push_##Stack(Stack *s, maskW m, intW *top, const C *c, int degree, P pos, intW level)         \
 {                                                                                                   \
     UNROLL for (int i = 0; i < LANES; ++i) {                                                        \
         if (!LANE_INT(m, i)) continue;                                                              \
         const int t = LANE_INT(*top, i);                                                            \
-        for (int k = 0; k <= degree; ++k) s->c[t][k][i] = LANE_C(c[k], i);                          \
+        STACK_PUSH_COEFFICIENTS_##KEEP(LANE_C)                                                      \
         s->pos[t][i] = LANE_P(pos, i);                                                              \
         s->level[t][i] = LANE_INT(level, i);                                                        \
     }                                                                                               \
@@ -33,8 +34,9 @@ void push_##Stack(Stack *s, maskW m, intW *top, const C *c, int degree, P pos, i
 }                                                                                                   \
                                                                                                     \
 /* Where the active lanes of `done` have searched their interval: the next right half off the      \
- * lane's stack into c, pos and level, or, on an empty stack, the end of that lane's search.        \
- * Returns the lanes still searching. */                                                            \
+ * lane's stack into c (where the stack keeps them; else c is left as it is, for the caller to      \
+ * rebuild), pos and level, or, on an empty stack, the end of that lane's search. Returns the lanes \
+ * still searching. */                                                                              \
 maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int degree, P *pos,   \
                         intW *level)                                                                \
 {                                                                                                   \
@@ -44,54 +46,53 @@ maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int
         UNROLL for (int i = 0; i < LANES; ++i) {                                                    \
             if (!LANE_INT(pop, i)) continue;                                                        \
             const int t = LANE_INT(*top, i);                                                        \
-            for (int k = 0; k <= degree; ++k) SET_LANE_C(c[k], i, s->c[t][k][i]);                   \
+            STACK_POP_COEFFICIENTS_##KEEP(SET_LANE_C)                                               \
             SET_LANE_P(*pos, i, s->pos[t][i]);                                                      \
             SET_LANE_INT(*level, i, s->level[t][i]);                                                \
         }                                                                                           \
     }                                                                                               \
     return active && !(done && !pop);                                                               \
 }
-/* A stack of positions and levels only, with LANE_STACK's calls: the coefficients a push is given
- * are not kept and a pop leaves c as it is (the caller rebuilds them). */
-#define LANE_PATH_STACK(Stack, C, P, P_LANE, LANE_P, SET_LANE_P, DEPTH)                             \
-typedef struct {                                                                                    \
-    P_LANE pos[DEPTH][LANES];                                                                       \
-    int level[DEPTH][LANES];                                                                        \
-} Stack;                                                                                            \
-                                                                                                    \
-void push_##Stack(Stack *s, maskW m, intW *top, const C *c, int degree, P pos, intW level)         \
-{                                                                                                   \
-    UNROLL for (int i = 0; i < LANES; ++i) {                                                        \
-        if (!LANE_INT(m, i)) continue;                                                              \
-        const int t = LANE_INT(*top, i);                                                            \
-        s->pos[t][i] = LANE_P(pos, i);                                                              \
-        s->level[t][i] = LANE_INT(level, i);                                                        \
-    }                                                                                               \
-    *top = SELECT(*top, *top + 1, m);                                                               \
-}                                                                                                   \
-                                                                                                    \
-maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int degree, P *pos,   \
-                        intW *level)                                                                \
-{                                                                                                   \
-    const maskW pop = active && done && *top > 0;                                                   \
-    if (ANY(pop)) {                                                                                 \
-        *top = SELECT(*top, *top - 1, pop);                                                         \
-        UNROLL for (int i = 0; i < LANES; ++i) {                                                    \
-            if (!LANE_INT(pop, i)) continue;                                                        \
-            const int t = LANE_INT(*top, i);                                                        \
-            SET_LANE_P(*pos, i, s->pos[t][i]);                                                      \
-            SET_LANE_INT(*level, i, s->level[t][i]);                                                \
-        }                                                                                           \
-    }                                                                                               \
-    return active && !(done && !pop);                                                               \
-}
+/* LANE_STACK's coefficient parts, with KEEP 1 (an interval's coefficients are kept) or 0 (its
+ * position and level only). */
+#define STACK_COEFFICIENTS_1(C_LANE, DEPTH) C_LANE c[DEPTH][MAXDEG + 1][LANES];
+#define STACK_PUSH_COEFFICIENTS_1(LANE_C) for (int k = 0; k <= degree; ++k) s->c[t][k][i] = LANE_C(c[k], i);
+#define STACK_POP_COEFFICIENTS_1(SET_LANE_C) for (int k = 0; k <= degree; ++k) SET_LANE_C(c[k], i, s->c[t][k][i]);
+#define STACK_COEFFICIENTS_0(C_LANE, DEPTH)
+#define STACK_PUSH_COEFFICIENTS_0(LANE_C)
+#define STACK_POP_COEFFICIENTS_0(SET_LANE_C)
 
 #ifndef STACK_PATH
 #define STACK_PATH 0
 #endif
 #if STACK_PATH
-LANE_PATH_STACK(RealStack, realW, realW, real, LANE, SET_LANE, MAXDEPTH)
+LANE_STACK(RealStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MAXDEPTH, 0)
 #else
-LANE_STACK(RealStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MAXDEPTH)
+LANE_STACK(RealStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MAXDEPTH, 1)
 #endif
-LANE_STACK(LongStack, longW, ulongW, long, ulong, LANE_LONG, LANE_ULONG, SET_LANE_LONG, SET_LANE_ULONG, MAXDEPTH)
+LANE_STACK(LongStack, longW, ulongW, long, ulong, LANE_LONG, LANE_ULONG, SET_LANE_LONG, SET_LANE_ULONG, MAXDEPTH, 1)
+
+/* The `replay` of an isolator that bisects with its own SOLVER_FN(halves) and keeps positions only
+ * (STACK_PATH): in the lanes of m, its coefficients on [lo, lo + 2^-level] rebuilt from those on the
+ * whole interval (`first`) by the level bisections that reach it, the search's own (lo is a multiple
+ * of 2^-level, so each comparison with a midpoint is exact). A solver file defines it with
+ * DEFINE_REPLAY after its halves. */
+#define DEFINE_REPLAY                                                                               \
+void SOLVER_FN(replay)(const realW *first, realW *b, realW lo, intW level, maskW m)                \
+{                                                                                                   \
+    if (!ANY(m)) return;                                                                            \
+    realW cur[DEG + 1], start = 0;                                                                  \
+    UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = first[k];                                        \
+    for (int l = 0; l < MAXDEPTH; ++l) {                                                            \
+        const maskW step = m && level > l;                                                          \
+        if (!ANY(step)) break;                                                                      \
+        realW left[DEG + 1], right[DEG + 1];                                                        \
+        SOLVER_FN(halves)(cur, left, right);                                                        \
+        const realW middle = start + half_power((intW)(l + 1));                                     \
+        const maskW to_right = step && lo >= middle, to_left = step && !to_right;                   \
+        UNROLL for (int k = 0; k <= DEG; ++k)                                                       \
+            cur[k] = SELECT(SELECT(cur[k], left[k], to_left), right[k], to_right);                  \
+        start = SELECT(start, middle, to_right);                                                    \
+    }                                                                                               \
+    UNROLL for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], cur[k], m);                           \
+}

@@ -29,26 +29,7 @@ void SOLVER_FN(halves)(const realW *b, realW *left, realW *right)
 }
 
 #if STACK_PATH
-/* In the lanes of m: b on [lo, lo + 2^-level], rebuilt from b on [0, 1] (`first`) by the level
- * bisections that reach it, the search's own (lo is a multiple of 2^-level, so each comparison
- * with a midpoint is exact). */
-void SOLVER_FN(replay)(const realW *first, realW *b, realW lo, intW level, maskW m)
-{
-    if (!ANY(m)) return;
-    realW cur[DEG + 1], start = 0;
-    UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = first[k];
-    for (int l = 0; l < MAXDEPTH; ++l) {
-        const maskW step = m && level > l;
-        if (!ANY(step)) break;
-        realW left[DEG + 1], right[DEG + 1];
-        SOLVER_FN(halves)(cur, left, right);
-        const realW middle = start + half_power((intW)(l + 1));
-        const maskW to_right = step && lo >= middle, to_left = step && !to_right;
-        UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = SELECT(SELECT(cur[k], left[k], to_left), right[k], to_right);
-        start = SELECT(start, middle, to_right);
-    }
-    UNROLL for (int k = 0; k <= DEG; ++k) b[k] = SELECT(b[k], cur[k], m);
-}
+DEFINE_REPLAY
 #endif
 
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol

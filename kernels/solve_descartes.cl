@@ -54,27 +54,7 @@ void SOLVER_FN(halves)(const realW *q, realW *left, realW *right)
 }
 
 #if STACK_PATH
-/* In the lanes of m: q on [pos, pos + 1] x 2^-level, rebuilt from q on (0, 1) (`first`) by the
- * level bisections that reach it, the search's own (the comparisons of pos x 2^-level, a multiple of
- * 2^-level, with each midpoint are exact). */
-void SOLVER_FN(replay)(const realW *first, realW *q, realW pos, intW level, maskW m)
-{
-    if (!ANY(m)) return;
-    realW cur[DEG + 1], start = 0;
-    const realW lo = pos * half_power(level);
-    UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = first[k];
-    for (int l = 0; l < MAXDEPTH; ++l) {
-        const maskW step = m && level > l;
-        if (!ANY(step)) break;
-        realW left[DEG + 1], right[DEG + 1];
-        SOLVER_FN(halves)(cur, left, right);
-        const realW middle = start + half_power((intW)(l + 1));
-        const maskW to_right = step && lo >= middle, to_left = step && !to_right;
-        UNROLL for (int k = 0; k <= DEG; ++k) cur[k] = SELECT(SELECT(cur[k], left[k], to_left), right[k], to_right);
-        start = SELECT(start, middle, to_right);
-    }
-    UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], cur[k], m);
-}
+DEFINE_REPLAY
 #endif
 
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
@@ -139,7 +119,7 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
 #endif
         active = next_from_RealStack(&stack, active, !bisect, &top, q, DEG, &pos, &level);
 #if STACK_PATH
-        SOLVER_FN(replay)(first, q, pos, level, popped);
+        SOLVER_FN(replay)(first, q, pos * half_power(level), level, popped);
 #endif
     }
     return result;
