@@ -311,12 +311,8 @@ __kernel void render_pending(int width, int height, int row0, __global const rea
     primary_ray(&s, u, v, rgb, &dist, nrm);
     const realW coverage = SELECT((realW)0, (realW)1, isfinite(dist));
     UNROLL for (int i = 0; i < LANES; ++i) {
-        if (first + i >= count) continue;
-        const size_t at = (size_t)LANE_INT(pixel, i);
-        UNROLL for (int c = 0; c < 3; ++c) rgba[4 * at + c] = (float)LANE(rgb[c], i);
-        rgba[4 * at + 3] = (float)LANE(coverage, i);
-        depth[at] = (float)LANE(dist, i);
-        UNROLL for (int c = 0; c < 3; ++c) normal[3 * at + c] = (float)LANE(nrm[c], i);
+        if (first + i < count)
+            write_lane((size_t)LANE_INT(pixel, i), i, rgb, coverage, dist, nrm, rgba, depth, normal);
     }
 }
 

@@ -153,6 +153,16 @@ realW supersample(const Scene *s, uintW px, uintW py, int width, int height, rea
 }
 #endif
 
+/* Lane i's colour, coverage, distance and normal into pixel `pixel` of the buffers, as float32. */
+void write_lane(size_t pixel, int i, const realW *rgb, realW coverage, realW dist, const realW *nrm,
+                __global float *rgba, __global float *depth, __global float *normal)
+{
+    UNROLL for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)LANE(rgb[c], i);
+    rgba[4 * pixel + 3] = (float)LANE(coverage, i);
+    depth[pixel] = (float)LANE(dist, i);
+    UNROLL for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)LANE(nrm[c], i);
+}
+
 /* A tile's pixels into this band's buffers: the tile at column x0, row y0 of the band that starts
  * at image row row0; lane i is pixel (x0 + i % TILE_X, y0 + i / TILE_X) of the band. */
 void write_tile(int width, int height, int row0, int x0, int y0, const realW *rgb, realW coverage, realW dist,
@@ -161,11 +171,7 @@ void write_tile(int width, int height, int row0, int x0, int y0, const realW *rg
     UNROLL for (int i = 0; i < LANES; ++i) {
         const int x = x0 + i % TILE_X, y = y0 + i / TILE_X;
         if (x >= width || row0 + y >= height) continue; /* a tile cut by the image's edge */
-        const size_t pixel = (size_t)y * width + x; /* within this band's buffers */
-        UNROLL for (int c = 0; c < 3; ++c) rgba[4 * pixel + c] = (float)LANE(rgb[c], i);
-        rgba[4 * pixel + 3] = (float)LANE(coverage, i);
-        depth[pixel] = (float)LANE(dist, i);
-        UNROLL for (int c = 0; c < 3; ++c) normal[3 * pixel + c] = (float)LANE(nrm[c], i);
+        write_lane((size_t)y * width + x, i, rgb, coverage, dist, nrm, rgba, depth, normal);
     }
 }
 

@@ -359,7 +359,7 @@ def test_a_program_holds_a_solver_copy_per_degree_it_solves():
     # The closed forms fall back on the Bernstein isolator: a copy of it under its own names.
     kummer = Program("double", 1, algcl.load("kummer").surface, "closed")
     assert kummer.files()[len(LAYERS):] == ["solver.h", "solve_bernstein", "solver.h", "solve_closed",
-                                             "trace", "scene", "clip", "shade", "render"]
+                                             "trace", "scene", "clip", "shade", "render", "encode"]
     assert "#define SOLVER_FN(name) fallback_##name##_d4" in kummer.text
 
 
