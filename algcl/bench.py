@@ -169,10 +169,7 @@ def check_suite(surfaces: list[str], solvers: Sequence[str] | None,
 def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers: Sequence[str] = ("auto",),
               precisions: Sequence[str] = ("float", "double"), device: str | None = None) -> list[dict]:
     """One row per surface x solver x precision: build times, first launch, frame times."""
-    import pyopencl as cl
-
-    from . import device as device_module
-    from .program import SOLVERS, Program, build, platform_of
+    from .program import SOLVERS
 
     if runs < 1 or size < 1:
         raise AlgclError("--runs and --size must be at least 1")
@@ -185,21 +182,9 @@ def run_suite(surfaces: list[str], size: int = 1024, runs: int = 5, solvers: Seq
                 continue
             entries = {}
             for precision in precisions:
-                start = time.perf_counter()
-                first = scene.render(8, 8, solver=solver, precision=precision, device=device)
-                cold = time.perf_counter() - start
-                # Warm: the same source built again in a new context, from PoCL's disk cache.
-                fresh = cl.Context(device_module.context_for(device).devices)
-                program = Program(precision, int(first.metadata["lanes"]), scene.surface,
-                                  first.metadata["solver"], platform=platform_of(fresh))
-                start = time.perf_counter()
-                build(fresh, program)
-                warm = time.perf_counter() - start
-                start = time.perf_counter()
-                scene.render(size, size, solver=solver, precision=precision, device=device)
-                first_launch = time.perf_counter() - start
-                entries[precision] = {"solver": first.metadata["solver"], "build_cold_s": cold,
-                                      "build_warm_s": warm, "first_frame_s": first_launch, "times": []}
+                entries[precision] = _prepared(scene, solver, precision, device, size)
+                if "error" in entries[precision]:
+                    raise AlgclError(f"{name}, {solver} solver, {precision}: {entries[precision]['error']}")
             for _ in range(runs):
                 for precision in precisions:
                     img = scene.render(size, size, solver=solver, precision=precision, device=device)
