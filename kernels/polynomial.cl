@@ -87,6 +87,36 @@ realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW 
     return SELECT((real)0.5 * (lo + hi), exact, found);
 }
 
+/* The root of p in (lo, hi), given p(lo) = flo and p(hi) = fhi of opposite signs, to within tol:
+ * Newton's method from the secant's point, kept inside the bracket that each value of p narrows (a
+ * step that would leave it, or a flat p, bisects instead). Stops where a step moves s by tol / 2
+ * or less, or the bracket is tol wide (then at its middle). In the lanes of `todo`. */
+realW newton_root_lanes(const realW *a, int degree, realW lo, realW hi, realW flo, realW fhi, realW tol,
+                        maskW todo)
+{
+    realW s = (lo * fhi - hi * flo) / (fhi - flo);
+    s = SELECT((real)0.5 * (lo + hi), s, s > lo && s < hi);
+    maskW running = todo && hi - lo > tol, bracket_only = MASK_FALSE;
+    for (int it = 0; it < 100 && ANY(running); ++it) {
+        realW dp;
+        const realW fs = horner_with_derivative_lanes(a, degree, s, &dp);
+        const maskW zero = running && fs == 0;
+        running = running && !zero;
+        const maskW left = running && (fs < 0) == (flo < 0), right = running && !left;
+        lo = SELECT(lo, s, left);
+        flo = SELECT(flo, fs, left);
+        hi = SELECT(hi, s, right);
+        const realW newton = s - fs / dp, middle = (real)0.5 * (lo + hi);
+        const maskW inside = newton > lo && newton < hi; /* false for NaN */
+        const realW next = SELECT(middle, newton, inside);
+        const maskW small = fabs(next - s) <= (real)0.5 * tol;
+        s = SELECT(s, next, running);
+        bracket_only = bracket_only || (running && hi - lo <= tol);
+        running = running && !small && hi - lo > tol;
+    }
+    return SELECT(s, (real)0.5 * (lo + hi), bracket_only);
+}
+
 /* How far off the real axis rounding may move a double root of a polynomial of this degree, in
  * the units of its interval (0, 1]: LOST_PAIR_WIDTH at degree 4 and below. In double the
  * coefficients a ray yields carry rounding that grows like 2^degree against their values (the

@@ -5,8 +5,8 @@
  * On (0, 1) the polynomial is sum b[i] C(n,i) s^i (1-s)^(n-i); the sign variations of b bound its
  * roots there (and equal them when 0 or 1), b[0] and b[n] are its values at the ends, and de Casteljau's
  * algorithm at 1/2 gives the coefficients of both halves with averages only. Leftmost half first; right
- * halves wait on a small stack. An isolated root is refined by Illinois regula falsi on the power
- * form in the whole interval's coordinate.
+ * halves wait on a small stack. An isolated root is refined by Newton's method kept inside its
+ * bracket (newton_root_lanes in polynomial.cl) on the power form in the whole interval's coordinate.
  *
  * Lane-synchronous (kernels/lanes.cl), as solve_descartes.cl: every lane takes one step of its own
  * search at once (an answer, a bisection or a pop), each with its own coefficients, interval and
@@ -83,7 +83,7 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
             const realW flo = horner_lanes(a, DEG, lo), fhi = horner_lanes(a, DEG, hi);
             bracketed = bracketed && flo != 0 && fhi != 0 && (flo < 0) != (fhi < 0);
             if (ANY(bracketed)) {
-                const realW s = illinois_root_lanes(a, DEG, lo, hi, flo, fhi, (realW)tol, bracketed);
+                const realW s = newton_root_lanes(a, DEG, lo, hi, flo, fhi, (realW)tol, bracketed);
                 result = SELECT(result, s, bracketed);
                 active = active && !bracketed;
             }
