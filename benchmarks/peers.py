@@ -374,7 +374,10 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=os.cpu_count(),
                     help="POV-Ray's +WT and surf's SURFALGGEO_NPROCESSORS (default: the cores)")
     ap.add_argument("--images", default="/tmp/algcl-peers", help="where the pictures go")
+    ap.add_argument("--json", help="add the run to this file (docs/results/peers-*.json's layout; created "
+                                   "if absent)")
     args = ap.parse_args()
+    started, rows = time.strftime("%Y-%m-%d %H:%M"), []
 
     os.makedirs(args.images, exist_ok=True)
     binaries = peers_available()
@@ -427,6 +430,10 @@ def main() -> None:
                 print(f"| {name} | {s.degree} | {tool} | {med:.3f} | {min(times[tool]):.3f} | "
                       f"{max(times[tool]):.3f} | {ours / med:.3f} | {med / ours:.1f}x | {cli / med:.2f} | "
                       f"{wrong:.5f} |", flush=True)
+                rows.append({"surface": name, "degree": s.degree, "tool": tool, "median_s": round(med, 4),
+                             "min_s": round(min(times[tool]), 4), "max_s": round(max(times[tool]), 4),
+                             "algcl_over_tool": round(ours / med, 4), "tool_over_algcl": round(med / ours, 2),
+                             "algcl_cli_over_tool": round(cli / med, 3), "wrong_pixels": wrong})
                 write_png(os.path.join(args.images, f"{s.label}-{tool}.png"), rgb)
                 write_png(os.path.join(args.images, f"{s.label}-{tool}-diff.png"), difference(mask, ref))
                 panels.append(rgb)
@@ -434,6 +441,40 @@ def main() -> None:
             write_png(os.path.join(args.images, f"{s.label}-sheet.png"), sheet(panels + diffs, len(panels)))
     print(f"# pictures in {args.images}: NAME-TOOL.png, NAME-TOOL-diff.png (red: extra hit, cyan: "
           "missed hit), NAME-sheet.png (reference, then the tools; their differences below)")
+    if args.json:
+        device = f"{dev.name.strip()} ({dev.platform.name.strip()} {dev.driver_version})"
+        add_run(args.json, {"date": started, "commit": _commit(), "device": device, "rows": rows,
+                            "command": "python benchmarks/peers.py " + " ".join(sys.argv[1:])})
+
+
+def _commit() -> str:
+    """The checkout's commit, with "+" where its tree has changes; "" outside a git checkout."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+                               capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+    return head + ("+" if dirty else "")
+
+
+def add_run(path: str, run: dict) -> None:
+    """Append *run* to the runs of the data file *path* (made with a header if absent)."""
+    import json
+
+    data = {"what": "algcl against POV-Ray and surf (benchmarks/peers.py); ratios are tool time / algcl "
+                    "time (Scene.render on a warm program)", "machine": f"{platform.machine()}, "
+            f"{os.cpu_count()} cores", "runs": []}
+    if os.path.exists(path):
+        with open(path) as f:
+            data = json.load(f)
+    data["runs"].append(run)
+    with open(path + ".tmp", "w") as f:
+        json.dump(data, f, indent=1)
+        f.write("\n")
+    os.replace(path + ".tmp", path)
 
 
 if __name__ == "__main__":
