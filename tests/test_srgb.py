@@ -140,3 +140,16 @@ def test_an_image_pickles_without_its_encoder(rendered):
     copy = pickle.loads(pickle.dumps(rendered["double"]))
     assert copy.encoder is None
     np.testing.assert_array_equal(copy.srgb(), rendered["double"].srgb())
+
+
+def test_a_rendered_png_holds_the_formulas_bytes(rendered, tmp_path):
+    """A render's PNG, encoded by its device: the formula's bytes of its RGB."""
+    import OpenImageIO as oiio
+
+    image = rendered["double"]
+    path = str(tmp_path / "sphere.png")
+    image.save(path)
+    found = oiio.ImageInput.open(path)
+    pixels = found.read_image(format=oiio.UINT8)
+    found.close()
+    np.testing.assert_array_equal(pixels, srgb_formula(image.rgba[..., :3]))
