@@ -129,7 +129,8 @@ def test_the_devices_bytes_are_the_formulas(rendered, precision):
     rgba = np.concatenate([x, np.ones_like(x[..., :1])], axis=2)
     encoded = image.encoder(rgba)
     assert encoded.dtype == np.uint8 and encoded.shape == x.shape
-    np.testing.assert_array_equal(encoded, srgb_formula(x))
+    np.testing.assert_array_equal(encoded, srgb_formula(np.where(np.isnan(x), 0, x)))  # NaN is 0
+    np.testing.assert_array_equal(encoded, srgb_bytes(x))
     np.testing.assert_array_equal(image.srgb(), srgb_bytes(image.rgba[..., :3]))
     assert image.encoder(np.zeros((0, 4, 4), np.float32)).shape == (0, 4, 3)
 
