@@ -303,7 +303,6 @@ def write_animation(frames: list[Image], path: str, fps: float = 12.0) -> tuple[
     >>> write_animation(frames, path), os.path.getsize(path) > 0
     ((4, 4), True)
     """
-    from .srgb import srgb_bytes
     from .write import publish
 
     check_animation(path)
@@ -314,7 +313,7 @@ def write_animation(frames: list[Image], path: str, fps: float = 12.0) -> tuple[
         raise AlgclError("the frames of an animation must all have the same size")
     if not (fps > 0 and math.isfinite(fps)):
         raise AlgclError(f"the frame rate must be positive, not {fps:g}")
-    stack = np.stack([srgb_bytes(f.rgba[..., :3]) for f in frames])
+    stack = np.stack([f.srgb() for f in frames])  # each frame's device encodes it where it can
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".mp4":
