@@ -22,6 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 BINARIES = "binaries"  # the folder of the bytes entries, inside `directory()`
+TRIALS = "trials"  # inside BINARIES: the marks of entries being tried, empty but for loads under way
 _DIGEST = 32  # bytes of SHA-256 ahead of a bytes entry's contents
 
 
@@ -100,8 +101,9 @@ def discard_bytes(kind: str, key: str) -> None:
 def trying_bytes(kind: str, key: str) -> Iterator[None]:
     """Mark the entry as being tried by this process for the time of the block: a mark left behind
     (the process died in the block) makes the next `load_bytes` of the entry drop it."""
-    mark = bytes_path(kind, key).with_name(f"{bytes_path(kind, key).name}.trial-{os.getpid()}")
+    mark = trial_mark(bytes_path(kind, key), os.getpid())
     try:
+        mark.parent.mkdir(exist_ok=True)
         mark.touch()
     except OSError:
         mark = None
@@ -113,9 +115,16 @@ def trying_bytes(kind: str, key: str) -> Iterator[None]:
                 mark.unlink()
 
 
+def trial_mark(path: Path, pid: int) -> Path:
+    """The mark that process *pid* is trying the bytes entry *path*: a folder of its own (`TRIALS`), so
+    that looking for an entry's marks reads a folder that is empty but while loads are under way,
+    not the folder of every entry."""
+    return path.parent / TRIALS / f"{path.name}.trial-{pid}"
+
+
 def _trials(path: Path) -> list[Path]:
     try:
-        return list(path.parent.glob(f"{path.name}.trial-*"))
+        return list((path.parent / TRIALS).glob(f"{path.name}.trial-*"))
     except OSError:
         return []
 

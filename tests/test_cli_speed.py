@@ -128,9 +128,11 @@ def test_an_entry_whose_trial_crashed_is_dropped(tmp_path, monkeypatch):
     gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
                           text=True, check=True)
     path = cache.bytes_path("program", "k")
-    path.with_name(f"{path.name}.trial-{gone.stdout.strip()}").touch()  # its process died trying it
+    mark = cache.trial_mark(path, int(gone.stdout.strip()))
+    mark.parent.mkdir(exist_ok=True)
+    mark.touch()  # its process died trying it
     assert cache.load_bytes("program", "k") is None
-    assert list(path.parent.iterdir()) == []
+    assert not path.exists() and list(mark.parent.iterdir()) == []
 
 
 @pytest.mark.slow
