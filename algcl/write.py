@@ -175,12 +175,13 @@ def _pixels_and_spec(image: Image, suffix: str, alpha: str):
     return _with_attributes(image, suffix, alpha, pixels, spec)
 
 
-# How PNG files are compressed: zlib's default level (6) on rows left unfiltered (libpng's
-# PNG_FILTER_NONE). libpng's default tries every row filter on every row and keeps the best, most of
-# the encoder's time; on algcl's renders unfiltered rows encode several times faster for files of
-# about the same size (docs/performance.md, "The command-line process": the levels and filters
-# measured).
-PNG_SETTINGS = {"png:compressionLevel": 6, "png:filter": 8}
+# How PNG files are compressed: zlib's level 3 on rows left unfiltered (libpng's PNG_FILTER_NONE).
+# libpng's default tries every row filter on every row and keeps the best, most of the encoder's
+# time; on algcl's renders unfiltered rows encode several times faster for files of about the same
+# size. Level 3 writes a 1024x1024 frame in about 0.6 of level 6's time, in files 1.15-1.6x larger
+# (docs/performance.md, "The command-line process": the levels and filters measured); a smaller
+# file is one optimiser run away, a render's time is not.
+PNG_SETTINGS = {"png:compressionLevel": 3, "png:filter": 8}
 
 
 def _with_attributes(image: Image, suffix: str, alpha: str, pixels: np.ndarray, spec):
