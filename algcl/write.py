@@ -142,7 +142,7 @@ def colour_and_alpha(image: Image, alpha: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _say_srgb(spec, suffix: str) -> None:
     """Mark 8-bit pixels as sRGB. OpenImageIO 3 writes a PNG's sRGB chunks unless told otherwise, and
-    looking up a colour space by name loads its colour configuration (~35 ms a process here), so a
+    looking up a colour space by name loads its colour configuration (docs/performance.md), so a
     PNG is told only where an older OpenImageIO needs it (tests/test_cli.py reads the chunks)."""
     oiio = _oiio()
     if suffix.lower() != ".png" or oiio.VERSION < 30000:
