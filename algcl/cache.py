@@ -3,12 +3,13 @@ version and its options, such as the coefficient form: see ``compiler._structure
 
 Two kinds of entry: JSON (`load`, `store`: the compiled surface, the device probes) and bytes
 (`load_bytes`, `store_bytes`: the OpenCL program binaries `algcl.program.build` keeps, in the
-folder ``binaries`` of the cache). ``ALGCL_NO_CACHE=1`` switches both off; ``ALGCL_CACHE_DIR``
-moves them. A corrupt or read-only cache never breaks a run: the entry is rebuilt, or the run goes
-on uncached. A bytes entry carries the SHA-256 of its contents, so a truncated or altered file is
-found and dropped before anything reads it as a binary; and a caller tries an entry inside
-`trying_bytes`, so an entry that crashed the process trying it (an OpenCL driver may crash on a
-binary it made itself) is dropped by the next `load_bytes` instead of crashing every later run.
+folder ``binaries`` of the cache). ``ALGCL_NO_CACHE=1`` switches both off, ``ALGCL_NO_BINARIES=1``
+the binaries only (`binaries_enabled`); ``ALGCL_CACHE_DIR`` moves them. A corrupt or read-only cache
+never breaks a run: the entry is rebuilt, or the run goes on uncached. A bytes entry carries the
+SHA-256 of its contents, so a truncated or altered file is found and dropped before anything reads
+it as a binary; and a caller tries an entry inside `trying_bytes`, so an entry that crashed the
+process trying it (an OpenCL driver may crash on a binary it made itself) is dropped by the next
+`load_bytes` instead of crashing every later run.
 """
 
 from __future__ import annotations
@@ -38,6 +39,15 @@ def enabled() -> bool:
     return os.environ.get("ALGCL_NO_CACHE", "") in ("", "0")
 
 
+def binaries_enabled() -> bool:
+    """Whether program binaries are kept and looked up: caching on and ``ALGCL_NO_BINARIES`` unset,
+    empty or 0. Off suits a run that builds each program once (a test session, a sweep over new
+    surfaces): PoCL gives a program's binary only after compiling each of its kernels once more, for
+    a work-group size left open, which is more than the first build itself costs
+    (docs/performance.md), and PoCL keeps its own compiled kernels in ``POCL_CACHE_DIR`` anyway."""
+    return enabled() and os.environ.get("ALGCL_NO_BINARIES", "") in ("", "0")
+
+
 
 def load(kind: str, key: str) -> dict | None:
     """The cached JSON entry, or None when absent, unreadable or caching is off."""
@@ -63,8 +73,8 @@ def bytes_path(kind: str, key: str) -> Path:
 
 def load_bytes(kind: str, key: str) -> bytes | None:
     """The cached bytes entry, or None when absent, unreadable, not what was stored (its checksum
-    differs: the file is then removed) or caching is off."""
-    if not enabled():
+    differs: the file is then removed) or binaries are off (`binaries_enabled`)."""
+    if not binaries_enabled():
         return None
     if _crashed(kind, key):
         discard_bytes(kind, key)
@@ -82,8 +92,9 @@ def load_bytes(kind: str, key: str) -> bytes | None:
 
 
 def store_bytes(kind: str, key: str, contents: bytes) -> None:
-    """Write a bytes entry atomically, with its checksum; failures are ignored, as in `store`."""
-    if enabled():
+    """Write a bytes entry atomically, with its checksum (not where binaries are off); failures are
+    ignored, as in `store`."""
+    if binaries_enabled():
         _write(directory() / BINARIES, bytes_path(kind, key).name,
                hashlib.sha256(contents).digest() + contents)
 

@@ -675,7 +675,7 @@ def _store_binary(context, program: Program, options: list[str], built) -> None:
     from . import cache
 
     key = binary_key(context, program, options)
-    if key is None or not cache.enabled():
+    if key is None or not cache.binaries_enabled():
         return
     try:
         binaries = built.get_info(cl.program_info.BINARIES)

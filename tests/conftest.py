@@ -29,6 +29,12 @@ import os
 
 import pytest
 
+# The session builds each of its programs once, so it keeps no program binaries (algcl.cache's
+# ALGCL_NO_BINARIES): PoCL gives a binary only after compiling every kernel of the program once more,
+# which about doubles the session's build time from empty caches. tests/test_cli_speed.py's processes
+# keep and load binaries, as a render does by default. ALGCL_NO_BINARIES=0 keeps them here too.
+os.environ.setdefault("ALGCL_NO_BINARIES", "1")
+
 WIDTHS = (1, 2, 4, 8, 16)  # every packet width a program may trace (algcl.program.TILES)
 # In the fast subset: the packet width compared with one ray, and the lanes of the certified suite.
 FAST_PACKET_WIDTHS = (4,)
@@ -193,3 +199,4 @@ def launches(monkeypatch):
 
     monkeypatch.setattr(cl, "enqueue_nd_range_kernel", recorded)
     return seen
+

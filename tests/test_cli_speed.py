@@ -28,8 +28,11 @@ print(json.dumps({"sympy": "sympy" in sys.modules, "counts": build_counts(),
 
 
 def _child(code: str, cwd, cache_dir, **env) -> subprocess.CompletedProcess:
+    """*code* in a new process with the cache at *cache_dir* and binaries kept (the default, which
+    the test session turns off: tests/conftest.py), *env* on top."""
+    default = {k: v for k, v in os.environ.items() if k != "ALGCL_NO_BINARIES"}
     return subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
-                          timeout=300, env={**os.environ, "ALGCL_CACHE_DIR": str(cache_dir), **env})
+                          timeout=300, env={**default, "ALGCL_CACHE_DIR": str(cache_dir), **env})
 
 
 def _render(cwd, cache_dir, **env) -> dict:
@@ -99,15 +102,26 @@ def test_a_binary_the_device_refuses_falls_back_to_the_source(tmp_path):
     assert again["hits"] == first["hits"]
 
 
-def test_no_cache_keeps_no_binaries(tmp_path):
-    counts = _render(tmp_path, tmp_path / "cache", ALGCL_NO_CACHE="1")["counts"]
+@pytest.mark.parametrize("switch", ["ALGCL_NO_CACHE", "ALGCL_NO_BINARIES"])
+def test_no_cache_or_no_binaries_keeps_and_loads_no_binaries(tmp_path, switch):
+    counts = _render(tmp_path, tmp_path / "cache", **{switch: "1"})["counts"]
     assert counts["binary"] == 0 and counts["source"] >= 1
     assert not _binaries(tmp_path / "cache")
+    _render(tmp_path, tmp_path / "cache")  # keeps the binary
+    assert _binaries(tmp_path / "cache")
+    again = _render(tmp_path, tmp_path / "cache", **{switch: "1"})["counts"]
+    assert again["binary"] == 0 and again["source"] >= 1
+
+
+def test_no_binaries_keeps_the_compiled_surface(tmp_path):
+    _render(tmp_path, tmp_path / "cache", ALGCL_NO_BINARIES="1")
+    assert not _render(tmp_path, tmp_path / "cache", ALGCL_NO_BINARIES="1")["sympy"]
 
 
 def test_bytes_entries_round_trip_and_refuse_damage(tmp_path, monkeypatch):
     monkeypatch.setenv("ALGCL_CACHE_DIR", str(tmp_path))
     monkeypatch.delenv("ALGCL_NO_CACHE", raising=False)
+    monkeypatch.delenv("ALGCL_NO_BINARIES", raising=False)
     cache.store_bytes("program", "k", b"\x00binary\xff")
     assert cache.load_bytes("program", "k") == b"\x00binary\xff"
     path = cache.bytes_path("program", "k")
@@ -121,6 +135,7 @@ def test_bytes_entries_round_trip_and_refuse_damage(tmp_path, monkeypatch):
 def test_an_entry_whose_trial_crashed_is_dropped(tmp_path, monkeypatch):
     monkeypatch.setenv("ALGCL_CACHE_DIR", str(tmp_path))
     monkeypatch.delenv("ALGCL_NO_CACHE", raising=False)
+    monkeypatch.delenv("ALGCL_NO_BINARIES", raising=False)
     cache.store_bytes("program", "k", b"binary")
     with cache.trying_bytes("program", "k"):  # a trial that ends leaves no mark
         pass
