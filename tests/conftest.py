@@ -200,3 +200,14 @@ def launches(monkeypatch):
     monkeypatch.setattr(cl, "enqueue_nd_range_kernel", recorded)
     return seen
 
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist's ``--dist loadgroup`` (the README's test command), a worker runs a test
+    file's tests on one device together, so that the module's fixtures and the programs its tests
+    share are made once: each test goes in the group of its file and its ``device`` parameter."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        params = getattr(item, "callspec", None)
+        device = params.params.get("device") if params is not None else None
+        item.add_marker(pytest.mark.xdist_group(item.path.name + (f"@{device}" if device else "")))
