@@ -211,3 +211,19 @@ def pytest_collection_modifyitems(config, items):
         params = getattr(item, "callspec", None)
         device = params.params.get("device") if params is not None else None
         item.add_marker(pytest.mark.xdist_group(item.path.name + (f"@{device}" if device else "")))
+
+
+# `-n auto`'s workers: one a core, at most this many. The longest group (test_certified.py on one
+# device) takes about a quarter of a one-worker session, so more workers than this finish no sooner,
+# and each holds its built programs (0.7 GB resident seen here) and starts a PoCL thread a core.
+MAX_TEST_WORKERS = 6
+
+
+@pytest.hookimpl(tryfirst=True, optionalhook=True)
+def pytest_xdist_auto_num_workers(config):
+    """Workers for ``-n auto``: the cores this process may run on, at most `MAX_TEST_WORKERS`;
+    PYTEST_XDIST_AUTO_NUM_WORKERS, where set, decides instead (pytest-xdist's own rule)."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, min(cores, MAX_TEST_WORKERS))
