@@ -91,6 +91,34 @@ def _shipped():
             for p in algcl.shipped_surfaces()]
 
 
+# x^k + y^k + z^k = 1 for even k: convex, nearly the cube of half-width 1 at high k, whose flat faces
+# seen face on make the longest cancellation a chord of the clip region can give at its degree. The
+# fast subset takes the degree where the chords are cut into pieces and the one below (render_pieces).
+SUPERCUBE_DEGREES = [pytest.param(k, marks=[] if k in (16, 24) else [pytest.mark.slow])
+                     for k in (8, 16, 18, 20, 22, 24, 26, 30)]
+
+
+@pytest.mark.parametrize("k", SUPERCUBE_DEGREES)
+def test_a_flat_face_seen_face_on_is_hit_everywhere(k):
+    scene = algcl.parse(f"x^{k} + y^{k} + z^{k} = 1")
+    for distance in (3, 6):
+        img = scene.render(48, 48, eye=(0, -distance, 0))
+        centre = img.hits[18:30, 18:30]  # within the face y = -1 from either distance
+        assert centre.all(), (k, distance, int((~centre).sum()))
+
+
+@pytest.mark.parametrize("k", SUPERCUBE_DEGREES)
+def test_a_convex_surface_casts_no_shadow_on_itself(k):
+    """Every shadow ray from a lit point of a convex surface leaves it: the picture with shadows is
+    the picture without, from face on and from a corner's side, where the lights graze the faces."""
+    scene = algcl.parse(f"x^{k} + y^{k} + z^{k} = 1")
+    for eye in ((0, -6, 0), (3, -4, 2.5)):
+        plain = scene.render(48, 48, eye=eye)
+        shadowed = scene.render(48, 48, eye=eye, shadows=True)
+        wrong = np.abs(plain.rgba - shadowed.rgba).max(axis=2) > 1e-6
+        assert not wrong.any(), (k, eye, int(wrong.sum()))
+
+
 @pytest.mark.parametrize("name", _shipped())
 def test_every_shipped_surface_renders(name):
     img = algcl.load(name).render(64, 64)
