@@ -131,6 +131,8 @@ realW root_bound(const realW *o, const realW *d, __global const real *prm)
     return bound;
 }
 
+/* The middle part's length, in units of 1 + |centre| (the intersect kernel). */
+#define NEAR_REACH 4
 /* The first root t in (tmin, tmax] along each ray; LANES rays a work-item, one after another. */
 __kernel void intersect(__global const real *origins, __global const real *directions,
                         __global const real *prm, real tmin, real tmax, real tol,
@@ -163,9 +165,27 @@ __kernel void intersect(__global const real *origins, __global const real *direc
     /* Past the bound, some slack: a root near tc (say, of a tangent ray) then lies inside the
      * interval, away from its end and from the first bisection point. */
     realW t1 = fmin(tc + reach + (real)0.75 * (tc - t0), (realW)tmax);
-    intW part = 0;
-    store_lanes(t_out, ray, 1,
-                first_hit_in_pieces(o, d, t0, t1, prm, tol, INTERSECT_PIECES, INTERSECT_CONFIRM, &part));
+    /* Where the bound is loose (a leading coefficient small against the others: a direction along
+     * which P's highest terms nearly vanish), the pieces of (t0, t1] are long against the region
+     * about the origin, where a surface of the origin's scale lies, and their coefficients cancel
+     * there: (t0, t1] is then searched in three parts, each in INTERSECT_PIECES pieces, the middle
+     * one NEAR_REACH (1 + |centre|) long about tc. */
+    const realW near = (real)NEAR_REACH * (1 + sqrt(dot_lanes(centre, centre))) / sqrt(dd);
+    const maskW loose = t1 - t0 > 4 * near;
+    const realW a = SELECT(t1, fmin(fmax(tc - near / 2, t0), t1), loose);
+    const realW b = SELECT(t1, fmax(fmin(tc + near / 2, t1), a), loose);
+    intW part = 0, at = 0;
+    realW t = first_hit_in_pieces(o, d, t0, a, prm, tol, INTERSECT_PIECES, INTERSECT_CONFIRM, &part);
+    maskW more = loose && !isfinite(t);
+    if (ANY(more)) {
+        t = SELECT(t, first_hit_in_pieces(o, d, SELECT(b, a, more), b, prm, tol, INTERSECT_PIECES,
+                                          INTERSECT_CONFIRM, &at), more);
+        more = more && !isfinite(t);
+        if (ANY(more))
+            t = SELECT(t, first_hit_in_pieces(o, d, SELECT(t1, b, more), t1, prm, tol, INTERSECT_PIECES,
+                                              INTERSECT_CONFIRM, &at), more);
+    }
+    store_lanes(t_out, ray, 1, t);
 }
 
 /* The compiled surface on its own, for tests and studies: a[k] of one factor f(o + t d) per ray ... */

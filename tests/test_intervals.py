@@ -127,6 +127,24 @@ def test_past_povrays_degree(k, device):
     assert img.hits[24, 24] and img.hits[14:34, 14:34].all() and not img.hits[0, 0]
 
 
+@pytest.mark.parametrize("k", [8, pytest.param(12, marks=pytest.mark.slow), 20])
+def test_a_loose_root_bound_still_finds_the_roots_near_the_origin(k, device):
+    """x^k + y^(k-2) + z^k + xyz = 1: along directions of small x and z components the leading
+    coefficient, d_x^k + d_z^k, is tiny against the others, so Fujiwara's bound reaches hundreds of
+    units past a surface of radius 1 (each of the equal pieces then longer than the surface, whose
+    coefficients cancel: the pixel rays below missed 108 of 2410 hits at k = 20). Every ray of a
+    view, against certified roots."""
+    scene = algcl.parse(f"x^{k} + y^{k - 2} + z^{k} + x*y*z = 1")
+    from algcl.rays import pixel_rays
+
+    o, d = pixel_rays(scene, 40)
+    t = scene.intersect(o, d, lanes=None, device=device)
+    assert np.isfinite(t).sum() > 100
+    wrong = _wrong(scene, o, d, t)
+    assert not wrong.any(), [(o[i].round(3).tolist(), d[i].round(3).tolist(), t[i])
+                             for i in np.flatnonzero(wrong)[:3]]
+
+
 def test_a_power_of_a_sphere_is_the_sphere():
     """(x^2 + y^2 + z^2 - 1)^13, degree 26 as written: its square-free part, the sphere, is drawn."""
     scene = algcl.parse("(x^2 + y^2 + z^2 - 1)^13")
