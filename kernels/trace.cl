@@ -174,16 +174,18 @@ __kernel void intersect(__global const real *origins, __global const real *direc
     const maskW loose = t1 - t0 > 4 * near;
     const realW a = SELECT(t1, fmin(fmax(tc - near / 2, t0), t1), loose);
     const realW b = SELECT(t1, fmax(fmin(tc + near / 2, t1), a), loose);
-    intW part = 0, at = 0;
-    realW t = first_hit_in_pieces(o, d, t0, a, prm, tol, INTERSECT_PIECES, INTERSECT_CONFIRM, &part);
-    maskW more = loose && !isfinite(t);
-    if (ANY(more)) {
-        t = SELECT(t, first_hit_in_pieces(o, d, SELECT(b, a, more), b, prm, tol, INTERSECT_PIECES,
-                                          INTERSECT_CONFIRM, &at), more);
-        more = more && !isfinite(t);
-        if (ANY(more))
-            t = SELECT(t, first_hit_in_pieces(o, d, SELECT(t1, b, more), t1, prm, tol, INTERSECT_PIECES,
-                                              INTERSECT_CONFIRM, &at), more);
+    /* One call site in a loop that is not unrolled: the search's code once in the kernel. */
+    realW t = INFINITY, lo = t0, hi = a;
+    maskW open = MASK_TRUE;
+    intW part = 0;
+#pragma unroll 1
+    for (int k = 0; k < 3 && ANY(open); ++k) {
+        const realW found = first_hit_in_pieces(o, d, SELECT(hi, lo, open), hi, prm, tol, INTERSECT_PIECES,
+                                                INTERSECT_CONFIRM, &part);
+        t = SELECT(t, found, open);
+        open = open && loose && !isfinite(found);
+        lo = hi;
+        hi = k == 0 ? b : t1;
     }
     store_lanes(t_out, ray, 1, t);
 }
