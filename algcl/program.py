@@ -199,9 +199,9 @@ def render_pieces(degree: int) -> int:
     """How many pieces a render's rays cut their clipped chords into (kernels/render.cl for
     primary rays, kernels/secondary.cl for rays from the surface; `intersect_pieces` for
     Scene.intersect): one up to degree 16, where the chord of the clip region is short enough;
-    above, the chord's coefficients span more than the precision resolves (x^24 + y^24 + z^24 = 1
-    seen face on from 3 and 6 units in one piece: 30-35% of the face's rays missed it), four up to
-    degree 24 and one a degree above.
+    above, the chord's coefficients span more than the precision resolves (a flat face of
+    x^24 + y^24 + z^24 = 1 seen face on, in one piece: docs/accuracy.md), four up to degree 24 and
+    one a degree above.
 
     >>> render_pieces(16), render_pieces(24), render_pieces(36)
     (1, 4, 36)

@@ -165,11 +165,12 @@ __kernel void intersect(__global const real *origins, __global const real *direc
     /* Past the bound, some slack: a root near tc (say, of a tangent ray) then lies inside the
      * interval, away from its end and from the first bisection point. */
     realW t1 = fmin(tc + reach + (real)0.75 * (tc - t0), (realW)tmax);
-    /* Where the bound is loose (a leading coefficient small against the others: a direction along
-     * which P's highest terms nearly vanish), the pieces of (t0, t1] are long against the region
-     * about the origin, where a surface of the origin's scale lies, and their coefficients cancel
-     * there: (t0, t1] is then searched in three parts, each in INTERSECT_PIECES pieces, the middle
-     * one NEAR_REACH (1 + |centre|) long about tc. */
+    /* Where the bound is loose, (t0, t1] more than 4 NEAR_REACH (1 + |centre|) long (a leading
+     * coefficient small against the others: a direction along which P's highest terms nearly
+     * vanish), its equal pieces are long against the region about the origin, where a surface of
+     * the origin's scale lies, and their coefficients cancel there: (t0, t1] is then searched in
+     * three parts, each in INTERSECT_PIECES pieces, the middle one NEAR_REACH (1 + |centre|) long
+     * about tc. */
     const realW near = (real)NEAR_REACH * (1 + sqrt(dot_lanes(centre, centre))) / sqrt(dd);
     const maskW loose = t1 - t0 > 4 * near;
     const realW a = SELECT(t1, fmin(fmax(tc - near / 2, t0), t1), loose);

@@ -31,7 +31,7 @@ import pytest
 
 # The session builds each of its programs once, so it keeps no program binaries (algcl.cache's
 # ALGCL_NO_BINARIES): PoCL gives a binary only after compiling every kernel of the program once more,
-# which about doubles the session's build time from empty caches. tests/test_cli_speed.py's processes
+# which costs more than the build itself (docs/performance.md). tests/test_cli_speed.py's processes
 # keep and load binaries, as a render does by default. ALGCL_NO_BINARIES=0 keeps them here too.
 os.environ.setdefault("ALGCL_NO_BINARIES", "1")
 
@@ -215,7 +215,7 @@ def pytest_collection_modifyitems(config, items):
 
 # `-n auto`'s workers: one a core, at most this many. The longest group (test_certified.py on one
 # device) takes about a quarter of a one-worker session, so more workers than this finish no sooner,
-# and each holds its built programs (0.7 GB resident seen here) and starts a PoCL thread a core.
+# and each holds its built programs and starts a PoCL thread a core.
 MAX_TEST_WORKERS = 6
 
 

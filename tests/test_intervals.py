@@ -131,9 +131,9 @@ def test_past_povrays_degree(k, device):
 def test_a_loose_root_bound_still_finds_the_roots_near_the_origin(k, device):
     """x^k + y^(k-2) + z^k + xyz = 1: along directions of small x and z components the leading
     coefficient, d_x^k + d_z^k, is tiny against the others, so Fujiwara's bound reaches hundreds of
-    units past a surface of radius 1 (each of the equal pieces then longer than the surface, whose
-    coefficients cancel: the pixel rays below missed 108 of 2410 hits at k = 20). Every ray of a
-    view, against certified roots."""
+    units past a surface of radius 1, and equal pieces over all of it are each longer than the
+    surface, whose coefficients then cancel (kernels/trace.cl searches such an interval in three
+    parts). Every ray of a view, against certified roots."""
     scene = algcl.parse(f"x^{k} + y^{k - 2} + z^{k} + x*y*z = 1")
     from algcl.rays import pixel_rays
 
