@@ -141,12 +141,25 @@ def version() -> str:
     return found
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: prints ``algcl VERSION`` and exits. The version is looked up only when asked
+    (`importlib.metadata` and the distribution's lookup are no part of a render's process)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show algcl's version and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        sys.stdout.write(f"algcl {version()}\n")
+        parser.exit()
+
+
 def _parser() -> argparse.ArgumentParser:
     from .program import PRECISIONS, SOLVERS
 
     ap = argparse.ArgumentParser(prog="algcl", description="Ray tracing algebraic surfaces with OpenCL.",
                                  epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--version", action="version", version=f"algcl {version()}")
+    ap.add_argument("--version", action=_VersionAction)
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def run_options(p):
