@@ -3,7 +3,7 @@
  * or a pop copies lane by lane, from the lane's vector into the stack's scalars of that lane and back
  * (lanes.cl's LANE and SET_LANE). Written once for the coefficient and position types, vector and
  * scalar, the depth, and whether the coefficients are kept (KEEP 1 or 0):
- * RealStack (descartes, bernstein) and LongStack (descartes-fixed's 64-bit integers), MAXDEPTH
+ * RealStack (descartes) and LongStack (descartes-fixed's 64-bit integers), MAXDEPTH
  * deep; mixed.cl's PieceStack.
  *
  * With STACK_PATH 1, RealStack keeps only each interval's position and level (KEEP 0):

@@ -201,6 +201,36 @@ def test_a_stack_of_positions_gives_the_same_bits(name, solver, device, context,
 
 
 
+PACKET_CASES = [("kummer", "bernstein"), ("barth-sextic", "bernstein"), ("xyz", "bernstein"),
+                ("kummer", "descartes"), pytest.param("chmutov-16", "bernstein", marks=SLOW)]
+
+
+@pytest.mark.parametrize("name, solver", PACKET_CASES)
+def test_a_packet_s_answers_are_the_one_ray_answers(name, solver, device, context, packet_width):
+    """An isolator's packet decides for each lane on that lane's own intervals (the Bernstein
+    isolator's lanes walk one tree of intervals, each quiet where it has no root): every t is the
+    one-ray program's bit for bit, in packets of unrelated rays (from inside, near and far, tangent
+    to a sphere about the centre, aimed at the centre, in random order) as in neighbouring ones."""
+    scene = algcl.parse("x y z = 0\n") if name == "xyz" else algcl.load(name)
+    rng = np.random.default_rng(len(name) + len(solver))
+    o = np.concatenate([rng.normal(size=(400, 3)) * 0.5, rng.normal(size=(400, 3)) * 4,
+                        rng.normal(size=(200, 3)) * 300])
+    d = np.concatenate([rng.normal(size=(800, 3)), -o[800:] + rng.normal(size=(200, 3))])
+    d[:100] = np.cross(o[:100], [0, 0, 1])
+    order = rng.permutation(len(o))
+    near = np.linspace(-1, 1, 64)
+    o = np.concatenate([o[order], np.stack([near, np.full(64, -5.0), np.zeros(64)], axis=1)])
+    d = np.concatenate([d[order], np.tile([0.0, 1.0, 0.0], (64, 1))])
+    for precision in ("float", "double"):
+        if precision == "double" and not device_has_double(context):
+            continue
+        args = dict(solver=solver, precision=precision, device=device)
+        one = scene.intersect(o, d, lanes=1, **args)
+        packets = scene.intersect(o, d, lanes=packet_width, **args)
+        assert np.isfinite(one).sum() > 200
+        np.testing.assert_array_equal(packets, one)
+
+
 @pytest.mark.parametrize("solver", ["bernstein", "descartes", "sturm", "closed"])
 def test_work_items_whose_searches_end_first_leave_the_others_be(solver, device, packet_width):
     """A work-group's work-items search for as long as their own rays need: packets of rays from
