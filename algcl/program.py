@@ -448,8 +448,8 @@ class Program:
         return text
 
     def private_bytes(self) -> int:
-        """An estimate of one work-item's private memory: the isolators' per-lane stacks (lane_stack.cl,
-        MAXDEPTH deep: coefficients, or with `stack_path` a position and a level) and a coefficient
+        """An estimate of one work-item's private memory: the isolators' pending intervals (MAXDEPTH
+        deep: each lane's coefficients, or with `stack_path` positions and levels) and a coefficient
         array per level of work.
 
         >>> Program("double", 4, solver="bernstein", degrees=(16,)).private_bytes()

@@ -18,6 +18,10 @@ meet the axis:
   the interval, cut the interval to it (two de Casteljau splits at s_min and s_max) and look again;
   bisect otherwise.
 
+and the kernel's packet, which walks one tree of intervals for its lanes (``one walk a packet``:
+split where some lane needs it, a lane quiet below an interval without sign variations), against the
+slowest lane's own search.
+
 It counts per ray the loop trips, the subdivisions (one bisection's halves, or one split of a clip:
 the same n(n + 1) / 2 averages or interpolations) and Newton's steps; and per packet (the 2x2 pixel
 tile of a double render's 4 lanes, which steps until its slowest lane is done; the tiles with a ray in
@@ -157,6 +161,44 @@ def first_root(a: list[float], variant: str) -> tuple[float | None, int, int, in
         b, lo, width = stack.pop()
 
 
+def packet_walk(lanes: list[list[float] | None]) -> tuple[int, int, int]:
+    """kernels/solve_bernstein.cl's packet (one walk of the intervals for all lanes, a lane quiet
+    below an interval where it has no root): the loop trips and subdivisions of the walk and the
+    most Newton steps of a lane. Each lane's answer is first_root's (checked by the caller)."""
+    b = [bernstein(a) if a is not None else None for a in lanes]
+    active = [a is not None for a in lanes]
+    quiet_from = [math.inf] * len(lanes)
+    lo, level, stack, trips, subdivisions, newton_most = 0.0, 0, [], 0, 0, 0
+    while any(active):
+        trips += 1
+        width, split_here = 0.5 ** level, False
+        for i, a in enumerate(lanes):
+            if not active[i] or quiet_from[i] < level:
+                continue
+            v = sign_variations(b[i])
+            if v == 1:
+                flo, fhi = horner(a, lo), horner(a, lo + width)
+                if flo != 0 and fhi != 0 and (flo < 0) != (fhi < 0):
+                    active[i], newton_most = False, max(newton_most, newton(a, lo, lo + width, flo, fhi)[1])
+                    continue
+            if v >= 1 and width <= TOLERANCE:
+                active[i] = False
+            elif v >= 1:
+                split_here = True
+            else:
+                quiet_from[i] = level
+        if split_here:
+            halves = [split(c, 0.5) if c is not None else (None, None) for c in b]
+            stack.append(([h[1] for h in halves], lo + width / 2, level + 1))
+            b, level, subdivisions = [h[0] for h in halves], level + 1, subdivisions + 1
+            continue
+        if not stack:
+            break
+        b, lo, level = stack.pop()
+        quiet_from = [math.inf if q >= level else q for q in quiet_from]
+    return trips, subdivisions, newton_most
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--size", type=int, default=64, help="pixels a side (even)")
@@ -189,6 +231,14 @@ def main() -> None:
             print(f"| {name} | {variant} | " + " | ".join(f"{x:.2f}" for x in (*ray, *packet))
                   + f" | {packet[0] / base[0][0]:.2f} | {packet[1] / base[0][1]:.2f} | "
                   f"{int((hits != base[1]).sum())} differ |", flush=True)
+        full: list[list[float] | None] = [None] * (size * size)
+        for a, pixel in zip(coefficients, rows):
+            full[pixel] = [float(c) for c in a]
+        walks = [packet_walk([full[(2 * ty + dy) * size + 2 * tx + dx] for dy in (0, 1) for dx in (0, 1)])
+                 for ty in range(size // 2) for tx in range(size // 2)]
+        walk = np.array([w for w, tile in zip(walks, solving) if tile]).mean(axis=0)
+        print(f"| {name} | one walk a packet | | | | " + " | ".join(f"{x:.2f}" for x in walk)
+              + f" | {walk[0] / base[0][0]:.2f} | {walk[1] / base[0][1]:.2f} | |", flush=True)
 
 
 if __name__ == "__main__":

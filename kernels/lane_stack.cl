@@ -1,17 +1,17 @@
-/* The isolators' stacks of right halves still to search, one stack per lane: an interval's
- * coefficients, its position and its level. A lane indexes its stack by its own count, so a push
- * or a pop copies lane by lane, from the lane's vector into the stack's scalars of that lane and back
- * (lanes.cl's LANE and SET_LANE). Written once for the coefficient and position types, vector and
- * scalar, the depth, and whether the coefficients are kept (KEEP 1 or 0):
- * RealStack (descartes) and LongStack (descartes-fixed's 64-bit integers), MAXDEPTH
- * deep; mixed.cl's PieceStack.
+/* Stacks of right halves still to search, one stack per lane: an interval's coefficients, its
+ * position and its level. A lane indexes its stack by its own count, so a push or a pop copies lane by
+ * lane, from the lane's vector into the stack's scalars of that lane and back (lanes.cl's LANE and
+ * SET_LANE). Written once for the coefficient and position types, vector and scalar, the depth, and
+ * whether the coefficients are kept (KEEP 1; 0 keeps positions and levels only): LongStack
+ * (descartes-fixed's 64-bit integers), MAXDEPTH deep; mixed.cl's PieceStack. (The bernstein and
+ * descartes isolators walk one tree a packet and keep one pending half for all lanes at once.)
  *
- * With STACK_PATH 1, RealStack keeps only each interval's position and level (KEEP 0):
- * about (MAXDEPTH x 12 + MAXDEG x 8) bytes a lane in double instead of MAXDEPTH x (MAXDEG + 1) x 8
- * (28 KB at degree 16 and 4 lanes), for devices whose private memory is registers (GPUs). The
- * isolator then rebuilds a popped interval's coefficients from its first interval's by the same
- * bisections that reached it (its `replay`), operation for operation, so both stacks give the
- * same answers bit for bit, at up to MAXDEPTH bisections a pop. */
+ * STACK_PATH 1 is a device's choice for private memory that is registers (GPUs): an isolator then
+ * keeps only each pending interval's position and level, about MAXDEPTH x 20 bytes a packet in double
+ * instead of MAXDEPTH x (DEG + 1) x 8 a lane (28 KB at degree 16 and 4 lanes), and rebuilds a
+ * popped interval's coefficients from its first interval's by the same bisections that reached it
+ * (its `replay`, below), operation for operation, so both give the same answers bit for bit, at up to
+ * MAXDEPTH bisections a pop. */
 #define LANE_STACK(Stack, C, P, C_LANE, P_LANE, LANE_C, LANE_P, SET_LANE_C, SET_LANE_P, DEPTH, KEEP)    \
 typedef struct {                                                                                    \
     STACK_COEFFICIENTS_##KEEP(C_LANE, DEPTH)                                                        \
@@ -64,11 +64,6 @@ maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int
 
 #ifndef STACK_PATH
 #define STACK_PATH 0
-#endif
-#if STACK_PATH
-LANE_STACK(RealStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MAXDEPTH, 0)
-#else
-LANE_STACK(RealStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MAXDEPTH, 1)
 #endif
 LANE_STACK(LongStack, longW, ulongW, long, ulong, LANE_LONG, LANE_ULONG, SET_LANE_LONG, SET_LANE_ULONG, MAXDEPTH, 1)
 

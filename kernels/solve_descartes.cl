@@ -7,11 +7,10 @@
  * in (0, 1) and equal them when 0 or 1. Halves: qL(s) = q(s/2) (a scaling by powers of two) and
  * qR(s) = qL(s + 1) (a Taylor shift). Right halves wait on a small fixed stack.
  *
- * Lane-synchronous (kernels/lanes.cl): every lane takes one step of its own search at once (the
- * Descartes transform of its interval, then an answer, a bisection or a pop), each with its own
- * polynomial, interval and stack, until the packet's last lane has its answer. The stacks are the
- * one place lanes index by their own count: a push or a pop copies lane by lane. With STACK_PATH
- * (lane_stack.cl) a pop rebuilds the interval's polynomial by `replay`.
+ * Lane-generic (kernels/lanes.cl): a packet's lanes walk one tree of intervals (first_root), each
+ * lane deciding on its own search's intervals only, so a packet's answers are the scalar ones. With
+ * STACK_PATH (lane_stack.cl) a pending interval keeps its position only and its polynomial is
+ * rebuilt by `replay`.
  */
 
 /* p(x) <- p(x + 1) in place: n(n+1)/2 additions (Taylor shift by 1). */
@@ -57,19 +56,33 @@ void SOLVER_FN(halves)(const realW *q, realW *left, realW *right)
 DEFINE_REPLAY
 #endif
 
+/* The packet's intervals still to search: right halves, one for every lane at once (the packet walks
+ * one tree of intervals: below). With STACK_PATH the polynomials are rebuilt by `replay`. */
+typedef struct {
+#if !STACK_PATH
+    realW q[MAXDEPTH][DEG + 1];
+#endif
+    real pos[MAXDEPTH], width[MAXDEPTH];
+    int level[MAXDEPTH];
+} SOLVER_FN(Pending);
+
 /* The smallest root in (0, 1] of sum a[k] s^k, or NO_ROOT. A cluster of roots narrower than tol
  * (a multiple root: tangent rays, singular points) is reported at its midpoint. Rounding often hides
  * a double root from Descartes' rule (a complex pair a hair off the axis, or two real roots too close
  * for the shifted coefficients): a half of a split interval without sign variations is searched for
- * one (hidden_double_root_lanes in polynomial.cl). */
+ * one (hidden_double_root_lanes in polynomial.cl).
+ *
+ * The packet's lanes walk one tree of intervals, as solve_bernstein.cl's: an interval is split where
+ * some lane needs it split, and a lane without sign variations on an interval is quiet below it
+ * until the walk leaves it, so each lane decides on its own search's intervals only, in the same
+ * order and with the same polynomials: its answer is the one-lane search's, bit for bit. */
 realW SOLVER_FN(first_root)(const realW *a, real tol)
 {
-    /* Per lane: q on the interval [pos, pos + 1] * width, width = 2^-level, and the right halves
-     * still to search. */
+    /* Per lane: q on the interval [pos, pos + 1] * width, width = 2^-level (the packet's). */
     realW q[DEG + 1];
-    RealStack stack;
-    intW top = 0, level = 0;
-    realW pos = 0;
+    SOLVER_FN(Pending) pending;
+    int top = 0, level = 0;
+    real pos = 0, width = 1;
     const int max_level = bisection_levels(tol);
 
     UNROLL for (int k = 0; k <= DEG; ++k) q[k] = a[k];
@@ -81,46 +94,65 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
     const maskW at_one = horner_lanes(q, DEG, 1) == 0 && q[0] != 0 && SOLVER_FN(descartes_variations)(q) == 0;
     realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
     maskW active = !at_one; /* lanes without their answer */
+    intW quiet_from = MAXDEPTH + 1; /* a lane is quiet on the intervals below this level's current one */
     while (ANY(active)) {
-        const realW width = half_power(level);
+        maskW here = active && quiet_from >= level; /* the lanes whose search holds this interval */
         /* A root exactly where the interval starts. */
-        const maskW at_start = active && pos > 0 && q[0] == 0;
-        result = SELECT(result, pos * width, at_start);
+        const maskW at_start = here && pos > 0 && q[0] == 0;
+        result = SELECT(result, (realW)(pos * width), at_start);
         active = active && !at_start;
+        here = here && !at_start;
         const intW v = SOLVER_FN(descartes_variations)(q);
         /* A half of an interval that held roots: was one hidden? */
-        const realW hidden = hidden_double_root_lanes(a, DEG, pos * width, (pos + 1) * width, tol,
-                                                      active && v == 0 && level > 0);
-        result = SELECT(result, hidden, hidden != NO_ROOT);
-        active = active && hidden == NO_ROOT;
-        const maskW isolated = active && v == 1;
+        const realW hidden = hidden_double_root_lanes(a, DEG, (realW)(pos * width), (realW)((pos + 1) * width),
+                                                      tol, here && v == 0 && level > 0);
+        const maskW found_hidden = hidden != NO_ROOT;
+        result = SELECT(result, hidden, found_hidden);
+        active = active && !found_hidden;
+        here = here && !found_hidden;
+        const maskW isolated = here && v == 1;
         if (ANY(isolated)) {
             const realW s = illinois_root_lanes(q, DEG, (realW)0, (realW)1, q[0], horner_lanes(q, DEG, 1),
                                                 tol / width, isolated);
             result = SELECT(result, (pos + s) * width, isolated);
             active = active && !isolated;
+            here = here && !isolated;
         }
-        const maskW cluster = active && v > 1 && level >= max_level;
-        result = SELECT(result, (pos + (real)0.5) * width, cluster);
+        const maskW cluster = here && v > 1 && level >= max_level;
+        result = SELECT(result, (realW)((pos + (real)0.5) * width), cluster);
         active = active && !cluster;
-        /* Bisect: continue in the left half, keep the right half for later. */
-        const maskW bisect = active && v > 1;
-        if (ANY(bisect)) {
+        here = here && !cluster;
+        /* No root here for these lanes: quiet until the walk leaves this interval. */
+        quiet_from = SELECT(quiet_from, (intW)level, here && v == 0);
+        if (ANY(here && v > 1)) {
+            /* Bisect: continue in the left half, keep the right half for later. */
             realW left[DEG + 1], right[DEG + 1];
             SOLVER_FN(halves)(q, left, right);
-            push_RealStack(&stack, bisect, &top, right, DEG, 2 * pos + 1, level + 1);
-            UNROLL for (int k = 0; k <= DEG; ++k) q[k] = SELECT(q[k], left[k], bisect);
-            pos = SELECT(pos, 2 * pos, bisect);
-            level = SELECT(level, level + 1, bisect);
+#if !STACK_PATH
+            UNROLL for (int k = 0; k <= DEG; ++k) pending.q[top][k] = right[k];
+#endif
+            width *= (real)0.5;
+            pos *= 2;
+            pending.pos[top] = pos + 1;
+            pending.width[top] = width;
+            pending.level[top] = ++level;
+            ++top;
+            UNROLL for (int k = 0; k <= DEG; ++k) q[k] = left[k];
+            continue;
         }
-        /* No root here: the next right half, or none left. */
+        /* No lane needs this interval split: the latest pending half, or the end. */
+        if (top == 0) break;
+        --top;
+        pos = pending.pos[top];
+        width = pending.width[top];
+        level = pending.level[top];
 #if STACK_PATH
-        const maskW popped = active && !bisect && top > 0;
+        SOLVER_FN(replay)(first, q, (realW)(pos * width), (intW)level, MASK_TRUE);
+#else
+        UNROLL for (int k = 0; k <= DEG; ++k) q[k] = pending.q[top][k];
 #endif
-        active = next_from_RealStack(&stack, active, !bisect, &top, q, DEG, &pos, &level);
-#if STACK_PATH
-        SOLVER_FN(replay)(first, q, pos * half_power(level), level, popped);
-#endif
+        /* Lanes quiet on an interval that held this one are searching again. */
+        quiet_from = SELECT(quiet_from, (intW)(MAXDEPTH + 1), quiet_from >= level);
     }
     return result;
 }
