@@ -448,19 +448,21 @@ class Program:
         return text
 
     def private_bytes(self) -> int:
-        """An estimate of one work-item's private memory: the isolators' pending intervals (MAXDEPTH
-        deep: each lane's coefficients, or with `stack_path` positions and levels) and a coefficient
-        array per level of work.
+        """An estimate of one work-item's private memory: the isolator's pending intervals, MAXDEPTH
+        deep (the packet's positions, widths and levels, and each lane's coefficients of every pending
+        interval, or with `stack_path` of its first interval only), and a coefficient array per
+        level of work, a lane. (descartes-fixed's stack a lane, of 64-bit integers, is about as large.)
 
         >>> Program("double", 4, solver="bernstein", degrees=(16,)).private_bytes()
-        37536
+        38576
         >>> Program("double", 4, solver="bernstein", degrees=(16,), stack_path=True).private_bytes()
-        11744
+        10832
         """
         n, size = self.max_degree + 1, 8 if self.precision == "double" else 4
         depth = BISECTION_LEVELS[self.precision]
-        stack = depth * (size + 4) if self.stack_path else depth * n * size
-        return (stack + n * n * size) * self.lanes
+        pending = depth * (2 * size + 4)
+        coefficients = n * size if self.stack_path else depth * n * size
+        return pending + (coefficients + n * n * size) * self.lanes
 
     def group_items(self) -> int:
         """Work-items a work-group of this program holds: a power of two (`WORK_GROUP_BYTES`).

@@ -24,10 +24,15 @@ slowest lane's own search.
 
 It counts per ray the loop trips, the subdivisions (one bisection's halves, or one split of a clip:
 the same n(n + 1) / 2 averages or interpolations) and Newton's steps; and per packet (the 2x2 pixel
-tile of a double render's 4 lanes, which steps until its slowest lane is done; the tiles with a ray in
-the clip sphere) the most of each over its lanes, which is what a lane-synchronous packet pays. The
-model leaves out the kernel's search for a double root hidden by rounding (it runs on intervals
-narrower than 4e-6 g^2 only); the hit masks of the three variants are compared with each other.
+tile of a double render's 4 lanes; the tiles with a ray in the clip sphere) the most of each over its
+lanes: for a packet of lane-by-lane searches, which steps until its slowest lane is done, the trips
+it takes, and at least the subdivisions and Newton steps it takes (a lane-synchronous packet halves
+at every trip where some lane bisects and runs Newton's steps at every trip where some lane
+isolates a root). The walk's row counts what the walk takes, and checks every lane's root against
+the lane's own search. The model leaves out the kernel's search for a double root hidden by
+rounding (it runs on intervals narrower than 4e-6 g^2 only) and the roots exactly at an interval's
+end; its halvings and basis conversion round as written here, close to the kernel's; the hit masks of
+the three variants are compared with each other.
 """
 
 from __future__ import annotations
@@ -161,17 +166,19 @@ def first_root(a: list[float], variant: str) -> tuple[float | None, int, int, in
         b, lo, width = stack.pop()
 
 
-def packet_walk(lanes: list[list[float] | None]) -> tuple[int, int, int]:
+def packet_walk(lanes: list[list[float] | None]) -> tuple[list[float | None], int, int, int]:
     """kernels/solve_bernstein.cl's packet (one walk of the intervals for all lanes, a lane quiet
-    below an interval where it has no root): the loop trips and subdivisions of the walk and the
-    most Newton steps of a lane. Each lane's answer is first_root's (checked by the caller)."""
+    below an interval where it has no root, pending halves no searching lane holds skipped): each
+    lane's first root (None: none), and the walk's loop trips, subdivisions and Newton steps (at each
+    trip where some lanes isolate their roots, the most of theirs: the packet steps together)."""
     b = [bernstein(a) if a is not None else None for a in lanes]
     active = [a is not None for a in lanes]
+    roots: list[float | None] = [None] * len(lanes)
     quiet_from = [math.inf] * len(lanes)
-    lo, level, stack, trips, subdivisions, newton_most = 0.0, 0, [], 0, 0, 0
+    lo, level, stack, trips, subdivisions, newton_steps = 0.0, 0, [], 0, 0, 0
     while any(active):
         trips += 1
-        width, split_here = 0.5 ** level, False
+        width, split_here, newton_here = 0.5 ** level, False, 0
         for i, a in enumerate(lanes):
             if not active[i] or quiet_from[i] < level:
                 continue
@@ -179,24 +186,30 @@ def packet_walk(lanes: list[list[float] | None]) -> tuple[int, int, int]:
             if v == 1:
                 flo, fhi = horner(a, lo), horner(a, lo + width)
                 if flo != 0 and fhi != 0 and (flo < 0) != (fhi < 0):
-                    active[i], newton_most = False, max(newton_most, newton(a, lo, lo + width, flo, fhi)[1])
+                    roots[i], steps = newton(a, lo, lo + width, flo, fhi)
+                    active[i], newton_here = False, max(newton_here, steps)
                     continue
             if v >= 1 and width <= TOLERANCE:
-                active[i] = False
+                roots[i], active[i] = lo + width / 2, False
             elif v >= 1:
                 split_here = True
             else:
                 quiet_from[i] = level
+        newton_steps += newton_here
+        if not any(active):
+            break
         if split_here:
             halves = [split(c, 0.5) if c is not None else (None, None) for c in b]
             stack.append(([h[1] for h in halves], lo + width / 2, level + 1))
             b, level, subdivisions = [h[0] for h in halves], level + 1, subdivisions + 1
             continue
+        while stack and not any(active[i] and quiet_from[i] >= stack[-1][2] for i in range(len(lanes))):
+            stack.pop()
         if not stack:
             break
         b, lo, level = stack.pop()
         quiet_from = [math.inf if q >= level else q for q in quiet_from]
-    return trips, subdivisions, newton_most
+    return roots, trips, subdivisions, newton_steps
 
 
 def main() -> None:
@@ -234,11 +247,18 @@ def main() -> None:
         full: list[list[float] | None] = [None] * (size * size)
         for a, pixel in zip(coefficients, rows):
             full[pixel] = [float(c) for c in a]
-        walks = [packet_walk([full[(2 * ty + dy) * size + 2 * tx + dx] for dy in (0, 1) for dx in (0, 1)])
-                 for ty in range(size // 2) for tx in range(size // 2)]
+        walks, differ = [], 0
+        for ty in range(size // 2):
+            for tx in range(size // 2):
+                pixels = [(2 * ty + dy) * size + 2 * tx + dx for dy in (0, 1) for dx in (0, 1)]
+                roots, *steps = packet_walk([full[p] for p in pixels])
+                walks.append(steps)
+                differ += sum(r != (first_root(full[p], "bisect")[0] if full[p] else None)
+                              for r, p in zip(roots, pixels))
         walk = np.array([w for w, tile in zip(walks, solving) if tile]).mean(axis=0)
         print(f"| {name} | one walk a packet | | | | " + " | ".join(f"{x:.2f}" for x in walk)
-              + f" | {walk[0] / base[0][0]:.2f} | {walk[1] / base[0][1]:.2f} | |", flush=True)
+              + f" | {walk[0] / base[0][0]:.2f} | {walk[1] / base[0][1]:.2f} | {differ} roots differ |",
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Where a render's CPU time goes, function by function: Linux perf's samples of a process that renders
 a surface several times, by shared object and symbol (PoCL's kernels are shared objects of its cache,
-``render.so``, whose functions keep their names: first_root_d6, next_from_RealStack, ...).
+``render.so``, whose functions keep their names: first_root_d6, primary_ray, write_tile, ...).
 
     python benchmarks/profile.py                                   # barth-sextic, 10 frames at 1024x1024
     python benchmarks/profile.py chmutov-16 --frames 5 --rows 25

@@ -1,32 +1,30 @@
 /* Stacks of right halves still to search, one stack per lane: an interval's coefficients, its
  * position and its level. A lane indexes its stack by its own count, so a push or a pop copies lane by
  * lane, from the lane's vector into the stack's scalars of that lane and back (lanes.cl's LANE and
- * SET_LANE). Written once for the coefficient and position types, vector and scalar, the depth, and
- * whether the coefficients are kept (KEEP 1; 0 keeps positions and levels only): LongStack
- * (descartes-fixed's 64-bit integers), MAXDEPTH deep; mixed.cl's PieceStack. (The bernstein and
- * descartes isolators walk one tree a packet and keep one pending half for all lanes at once.)
+ * SET_LANE). Written once for the coefficient and position types, vector and scalar, and the depth:
+ * LongStack (descartes-fixed's 64-bit integers), MAXDEPTH deep; mixed.cl's PieceStack. (The bernstein
+ * and descartes isolators walk one tree a packet and keep one pending half for all lanes at once.)
  *
- * STACK_PATH 1 is a device's choice for private memory that is registers (GPUs): an isolator then
- * keeps only each pending interval's position and level, about MAXDEPTH x 20 bytes a packet in double
- * instead of MAXDEPTH x (DEG + 1) x 8 a lane (28 KB at degree 16 and 4 lanes), and rebuilds a
- * popped interval's coefficients from its first interval's by the same bisections that reached it
- * (its `replay`, below), operation for operation, so both give the same answers bit for bit, at up to
- * MAXDEPTH bisections a pop. */
-#define LANE_STACK(Stack, C, P, C_LANE, P_LANE, LANE_C, LANE_P, SET_LANE_C, SET_LANE_P, DEPTH, KEEP)    \
+ * STACK_PATH 1 is a device's choice for private memory that is registers (GPUs): the bernstein and
+ * descartes isolators then keep only each pending interval's position, width and level, about
+ * MAXDEPTH x 20 bytes a packet in double instead of MAXDEPTH x (DEG + 1) x 8 a lane (28 KB at degree
+ * 16 and 4 lanes), and the first interval's coefficients, and rebuild a popped interval's
+ * coefficients from those by the same bisections that reached it (its `replay`, below), operation
+ * for operation, so both give the same answers bit for bit, at up to MAXDEPTH bisections a pop. */
+#define LANE_STACK(Stack, C, P, C_LANE, P_LANE, LANE_C, LANE_P, SET_LANE_C, SET_LANE_P, DEPTH)          \
 typedef struct {                                                                                    \
-    STACK_COEFFICIENTS_##KEEP(C_LANE, DEPTH)                                                        \
+    C_LANE c[DEPTH][MAXDEG + 1][LANES];                                                             \
     P_LANE pos[DEPTH][LANES];                                                                       \
     int level[DEPTH][LANES];                                                                        \
 } Stack;                                                                                            \
                                                                                                     \
-/* In the lanes of m: c[0..degree] (where the stack keeps them), pos and level onto the lane's     \
- * stack, whose top grows by one. */                                                                \
+/* In the lanes of m: c[0..degree], pos and level onto the lane's stack, whose top grows by one. */\
 void push_##Stack(Stack *s, maskW m, intW *top, const C *c, int degree, P pos, intW level)         \
 {                                                                                                   \
     UNROLL for (int i = 0; i < LANES; ++i) {                                                        \
         if (!LANE_INT(m, i)) continue;                                                              \
         const int t = LANE_INT(*top, i);                                                            \
-        STACK_PUSH_COEFFICIENTS_##KEEP(LANE_C)                                                      \
+        for (int k = 0; k <= degree; ++k) s->c[t][k][i] = LANE_C(c[k], i);                         \
         s->pos[t][i] = LANE_P(pos, i);                                                              \
         s->level[t][i] = LANE_INT(level, i);                                                        \
     }                                                                                               \
@@ -34,9 +32,8 @@ void push_##Stack(Stack *s, maskW m, intW *top, const C *c, int degree, P pos, i
 }                                                                                                   \
                                                                                                     \
 /* Where the active lanes of `done` have searched their interval: the next right half off the      \
- * lane's stack into c (where the stack keeps them; else c is left as it is, for the caller to      \
- * rebuild), pos and level, or, on an empty stack, the end of that lane's search. Returns the lanes \
- * still searching. */                                                                              \
+ * lane's stack into c, pos and level, or, on an empty stack, the end of that lane's search.       \
+ * Returns the lanes still searching. */                                                            \
 maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int degree, P *pos,   \
                         intW *level)                                                                \
 {                                                                                                   \
@@ -46,26 +43,17 @@ maskW next_from_##Stack(Stack *s, maskW active, maskW done, intW *top, C *c, int
         UNROLL for (int i = 0; i < LANES; ++i) {                                                    \
             if (!LANE_INT(pop, i)) continue;                                                        \
             const int t = LANE_INT(*top, i);                                                        \
-            STACK_POP_COEFFICIENTS_##KEEP(SET_LANE_C)                                               \
+            for (int k = 0; k <= degree; ++k) SET_LANE_C(c[k], i, s->c[t][k][i]);                  \
             SET_LANE_P(*pos, i, s->pos[t][i]);                                                      \
             SET_LANE_INT(*level, i, s->level[t][i]);                                                \
         }                                                                                           \
     }                                                                                               \
     return active && !(done && !pop);                                                               \
 }
-/* LANE_STACK's coefficient parts, with KEEP 1 (an interval's coefficients are kept) or 0 (its
- * position and level only). */
-#define STACK_COEFFICIENTS_1(C_LANE, DEPTH) C_LANE c[DEPTH][MAXDEG + 1][LANES];
-#define STACK_PUSH_COEFFICIENTS_1(LANE_C) for (int k = 0; k <= degree; ++k) s->c[t][k][i] = LANE_C(c[k], i);
-#define STACK_POP_COEFFICIENTS_1(SET_LANE_C) for (int k = 0; k <= degree; ++k) SET_LANE_C(c[k], i, s->c[t][k][i]);
-#define STACK_COEFFICIENTS_0(C_LANE, DEPTH)
-#define STACK_PUSH_COEFFICIENTS_0(LANE_C)
-#define STACK_POP_COEFFICIENTS_0(SET_LANE_C)
-
 #ifndef STACK_PATH
 #define STACK_PATH 0
 #endif
-LANE_STACK(LongStack, longW, ulongW, long, ulong, LANE_LONG, LANE_ULONG, SET_LANE_LONG, SET_LANE_ULONG, MAXDEPTH, 1)
+LANE_STACK(LongStack, longW, ulongW, long, ulong, LANE_LONG, LANE_ULONG, SET_LANE_LONG, SET_LANE_ULONG, MAXDEPTH)
 
 /* The `replay` of an isolator that bisects with its own SOLVER_FN(halves) and keeps positions only
  * (STACK_PATH): in the lanes of m, its coefficients on [lo, lo + 2^-level] rebuilt from those on the

@@ -16,7 +16,7 @@
 #define MIXED_NOISE 2        /* coefficient rounding, in REAL_EPS of their size (1, 2 and 8 measured alike) */
 /* The pieces mixed_root_free has still to look at: one per level at most, as the left half is
  * searched first and each split pushes one right half. */
-LANE_STACK(PieceStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MIXED_DEPTH, 1)
+LANE_STACK(PieceStack, realW, realW, real, real, LANE, LANE, SET_LANE, SET_LANE, MIXED_DEPTH)
 
 /* Whether every Bernstein coefficient is beyond the noise, all of one sign. */
 maskW mixed_one_sign(const realW *b, int n, realW noise)

@@ -50,8 +50,11 @@ typedef struct {
  * is split where some lane needs it split, and a lane without sign variations on an interval is
  * quiet below it (it has no root there) until the walk leaves that interval. So each lane decides on
  * exactly the intervals of its own search, with the coefficients its own halvings give, in the same
- * order: its answer is the one-lane search's, bit for bit. The interval, its level and the pending
- * halves are the packet's, held once (vector stores, no lane-by-lane copies). */
+ * order: its answer is the one-lane search's, bit for bit; a lane ends where its own search would
+ * (no pending half of its search left). The interval, its level and the pending halves are the
+ * packet's, held once: the pending halves are right siblings of the current interval's ancestors,
+ * at most one a level, and splits stop at max_level <= MAXDEPTH. The walk takes at least the trips
+ * of its slowest lane's search and at most the sum of its lanes' trips. */
 realW SOLVER_FN(first_root)(const realW *a, real tol)
 {
     realW b[DEG + 1]; /* per lane, on [lo, lo + 2^-level] */
@@ -76,7 +79,9 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
 #endif
     realW result = NO_ROOT;
     maskW active = MASK_TRUE; /* lanes without their answer */
-    intW quiet_from = MAXDEPTH + 1; /* a lane is quiet on the intervals below this level's current one */
+    /* A lane is quiet below the interval of this level that holds the current one (MAXDEPTH + 1: not
+     * quiet). */
+    intW quiet_from = MAXDEPTH + 1;
     for (;;) {
         const real hi = lo + width;
         maskW here = active && quiet_from >= level; /* the lanes whose search holds this interval */
@@ -134,7 +139,10 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
             UNROLL for (int k = 0; k <= DEG; ++k) b[k] = left[k];
             continue;
         }
-        /* No lane needs this interval split: the latest pending half, or the end. */
+        /* No lane needs this interval split: every lane still searching is quiet here. The latest
+         * pending half that some such lane's own search holds (one outside the interval it is quiet
+         * on: at that interval's level or deeper), or the end, where those lanes have no root. */
+        while (top > 0 && !ANY(active && quiet_from >= pending.level[top - 1])) --top;
         if (top == 0) break;
         --top;
         lo = pending.lo[top];
@@ -145,7 +153,7 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
 #else
         UNROLL for (int k = 0; k <= DEG; ++k) b[k] = pending.b[top][k];
 #endif
-        /* Lanes quiet on an interval that held this one are searching again. */
+        /* The lanes quiet on an interval the walk has now left search again. */
         quiet_from = SELECT(quiet_from, (intW)(MAXDEPTH + 1), quiet_from >= level);
     }
     return result;

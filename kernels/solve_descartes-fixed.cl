@@ -33,7 +33,8 @@
  * coefficient by at most half a unit, i.e. 2^-B of that subinterval's largest coefficient M_l, so
  * the polynomial whose signs are counted at depth L is within (n + 1) 2^-B (M + M_1 + ... + M_L) of
  * p on that subinterval (M_l <= 2^n M by the Taylor-shift bound; in practice M_l <= M and falls with
- * the width near a root). Everything else (positions, the stack) is as in solve_descartes.cl.
+ * the width near a root). Positions, levels and the hidden double roots are as in solve_descartes.cl;
+ * the pending halves are on a stack a lane (lane_stack.cl's LongStack).
  *
  * Floating point enters only to quantise and after isolation: regula falsi when p's own values
  * bracket the isolated root; otherwise (the quantisation moved the root across an end, or made one
@@ -52,9 +53,9 @@
  * pair of p_q, and the isolator then refines a later root. Double roots as in solve_descartes.cl
  * (hidden_double_root_lanes). In float the 24-bit coefficients, not the quantisation, limit the accuracy.
  *
- * Lane-synchronous (kernels/lanes.cl), as solve_descartes.cl: every lane takes one step of its own
- * search at once, each with its own integer polynomial, interval and stack, until the packet's last
- * lane has its answer; a push or a pop copies lane by lane. The integers are 64 bits a lane in both
+ * Lane-synchronous (kernels/lanes.cl): every lane takes one step of its own search at once, each
+ * with its own integer polynomial, interval and stack, until the packet's last lane has its answer; a
+ * push or a pop copies lane by lane. The integers are 64 bits a lane in both
  * precisions (longW), so in float their masks are converted to and from the 32-bit maskW. Each lane
  * does the scalar isolator's operations, so a packet's answers are the scalar ones.
  *

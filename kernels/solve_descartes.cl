@@ -75,7 +75,8 @@ typedef struct {
  * The packet's lanes walk one tree of intervals, as solve_bernstein.cl's: an interval is split where
  * some lane needs it split, and a lane without sign variations on an interval is quiet below it
  * until the walk leaves it, so each lane decides on its own search's intervals only, in the same
- * order and with the same polynomials: its answer is the one-lane search's, bit for bit. */
+ * order and with the same polynomials: its answer is the one-lane search's, bit for bit (the bounds
+ * of solve_bernstein.cl's walk hold here too). */
 realW SOLVER_FN(first_root)(const realW *a, real tol)
 {
     /* Per lane: q on the interval [pos, pos + 1] * width, width = 2^-level (the packet's). */
@@ -94,7 +95,9 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
     const maskW at_one = horner_lanes(q, DEG, 1) == 0 && q[0] != 0 && SOLVER_FN(descartes_variations)(q) == 0;
     realW result = SELECT((realW)NO_ROOT, (realW)1, at_one);
     maskW active = !at_one; /* lanes without their answer */
-    intW quiet_from = MAXDEPTH + 1; /* a lane is quiet on the intervals below this level's current one */
+    /* A lane is quiet below the interval of this level that holds the current one (MAXDEPTH + 1: not
+     * quiet). */
+    intW quiet_from = MAXDEPTH + 1;
     while (ANY(active)) {
         maskW here = active && quiet_from >= level; /* the lanes whose search holds this interval */
         /* A root exactly where the interval starts. */
@@ -124,6 +127,7 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
         here = here && !cluster;
         /* No root here for these lanes: quiet until the walk leaves this interval. */
         quiet_from = SELECT(quiet_from, (intW)level, here && v == 0);
+        if (!ANY(active)) break;
         if (ANY(here && v > 1)) {
             /* Bisect: continue in the left half, keep the right half for later. */
             realW left[DEG + 1], right[DEG + 1];
@@ -140,7 +144,10 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
             UNROLL for (int k = 0; k <= DEG; ++k) q[k] = left[k];
             continue;
         }
-        /* No lane needs this interval split: the latest pending half, or the end. */
+        /* No lane needs this interval split: every lane still searching is quiet here. The latest
+         * pending half that some such lane's own search holds (one outside the interval it is quiet
+         * on: at that interval's level or deeper), or the end, where those lanes have no root. */
+        while (top > 0 && !ANY(active && quiet_from >= pending.level[top - 1])) --top;
         if (top == 0) break;
         --top;
         pos = pending.pos[top];
@@ -151,7 +158,7 @@ realW SOLVER_FN(first_root)(const realW *a, real tol)
 #else
         UNROLL for (int k = 0; k <= DEG; ++k) q[k] = pending.q[top][k];
 #endif
-        /* Lanes quiet on an interval that held this one are searching again. */
+        /* The lanes quiet on an interval the walk has now left search again. */
         quiet_from = SELECT(quiet_from, (intW)(MAXDEPTH + 1), quiet_from >= level);
     }
     return result;

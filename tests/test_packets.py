@@ -201,26 +201,39 @@ def test_a_stack_of_positions_gives_the_same_bits(name, solver, device, context,
 
 
 
-PACKET_CASES = [("kummer", "bernstein"), ("barth-sextic", "bernstein"), ("xyz", "bernstein"),
-                ("kummer", "descartes"), pytest.param("chmutov-16", "bernstein", marks=SLOW)]
+PACKET_CASES = [("kummer", "bernstein"), ("barth-sextic", "bernstein"),
+                *(pytest.param(*c, marks=SLOW) for c in [("xyz", "bernstein"), ("kummer", "descartes"),
+                                                          ("barth-sextic", "descartes"),
+                                                          ("chmutov-16", "bernstein")])]
+KUMMER_NODES = [(1, 1, 0), (-1, 0, 1), (0, 1, -1), (1, 0, -1)]
 
 
 @pytest.mark.parametrize("name, solver", PACKET_CASES)
 def test_a_packet_s_answers_are_the_one_ray_answers(name, solver, device, context, packet_width):
-    """An isolator's packet decides for each lane on that lane's own intervals (the Bernstein
-    isolator's lanes walk one tree of intervals, each quiet where it has no root): every t is the
-    one-ray program's bit for bit, in packets of unrelated rays (from inside, near and far, tangent
-    to a sphere about the centre, aimed at the centre, in random order) as in neighbouring ones."""
+    """The bernstein and descartes isolators' packets walk one tree of intervals, each lane deciding
+    on its own search's intervals only (quiet below one where it has no root): every t is the
+    one-ray program's bit for bit, in packets of unrelated rays mixed in random order: from inside,
+    near and far, tangent to a sphere about the centre, aimed at the centre, and on Kummer's surface
+    through its nodes exactly and a hair beside them (double roots, found at the bottom of the walk
+    or by the hidden double root search), next to rays that split little."""
+    from algcl.rays import aimed_at
+
     scene = algcl.parse("x y z = 0\n") if name == "xyz" else algcl.load(name)
     rng = np.random.default_rng(len(name) + len(solver))
     o = np.concatenate([rng.normal(size=(400, 3)) * 0.5, rng.normal(size=(400, 3)) * 4,
                         rng.normal(size=(200, 3)) * 300])
     d = np.concatenate([rng.normal(size=(800, 3)), -o[800:] + rng.normal(size=(200, 3))])
     d[:100] = np.cross(o[:100], [0, 0, 1])
-    order = rng.permutation(len(o))
     near = np.linspace(-1, 1, 64)
-    o = np.concatenate([o[order], np.stack([near, np.full(64, -5.0), np.zeros(64)], axis=1)])
-    d = np.concatenate([d[order], np.tile([0.0, 1.0, 0.0], (64, 1))])
+    o = np.concatenate([o, np.stack([near, np.full(64, -5.0), np.full(64, 0.25)], axis=1)])
+    d = np.concatenate([d, np.tile([0.0, 1.0, 0.0], (64, 1))])
+    if name == "kummer":
+        nodes = aimed_at(rng, KUMMER_NODES, 32)
+        beside = nodes.origins + 1e-9 * rng.normal(size=nodes.origins.shape)
+        o = np.concatenate([o, nodes.origins, beside])
+        d = np.concatenate([d, nodes.directions, nodes.directions])
+    order = rng.permutation(len(o))
+    o, d = o[order], d[order]
     for precision in ("float", "double"):
         if precision == "double" and not device_has_double(context):
             continue
