@@ -629,11 +629,13 @@ def _irreducible_factors(P: PolyElement, source: SurfaceSource, n: int) -> list[
     factors = [(sign * f, e) for f, e in found_factors if _coordinate_degree(f, n) >= 1]
     factors.sort(key=lambda fe: (_coordinate_degree(fe[0], n), str(fe[0])))
     for f, _ in factors:  # primitive, integer coefficients: the kernel's, which must fit a double
-        biggest = max(abs(int(c)) for c in f.coeffs())
-        if biggest.bit_length() > 1000:  # (with room for the powers of o and d they multiply)
+        bits = max(abs(int(c)) for c in f.coeffs()).bit_length()
+        if bits > 1000:  # (with room for the powers of o and d they multiply)
+            # The decimal exponent from the bit length: str() of an integer past 4300 digits raises.
             raise source.error(
                 f"the equation's coefficients span more than doubles can hold (a factor's integer "
-                f"coefficients reach about 10^{len(str(biggest)) - 1}): rescale it", start(source.equation))
+                f"coefficients reach about 10^{math.floor((bits - 1) * math.log10(2))}): rescale it",
+                start(source.equation))
     return factors
 
 

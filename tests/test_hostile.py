@@ -305,6 +305,9 @@ def test_long_lines_and_long_files(terms, comments, spaces):
     ("x^2 + (10^30)^96 y", "more than 4096 bits"),
     ("x^2 + 2^(10^30) y", "too large or not real"),
     ("x^2 + y^2 - sqrt(1e308) z", None),
+    # coefficients past Python's 4300 digits for str(int) (1e308^24 ~ 10^7392): said, not raised
+    ("x = -((x + 1e308))^24", "reach about 10^7391"),
+    ("(x + 1e308 y)^24 - z", "span more than doubles"),
 ])
 def test_extreme_numbers(text, words):
     with no_evaluation_and_no_files():
