@@ -1,7 +1,7 @@
 """``algcl bench``: benchmark OpenCL devices on a fixed suite of surfaces.
 
-Each thread count runs in its own process, so that PoCL's thread cap (``POCL_MAX_PTHREAD_COUNT`` for
-PoCL 3, ``POCL_CPU_MAX_CU_COUNT`` for PoCL 4 and later) and a fresh, empty PoCL kernel cache (for
+Each thread count runs in its own process, so that the CPU device's thread cap
+(`algcl.device.THREAD_VARIABLES`: PoCL's and Intel's runtime's) and a fresh, empty PoCL kernel cache (for
 "cold" build times) are in force from the start. Within a process, for every device x solver x
 precision x surface: build the program cold (empty cache) and warm (from PoCL's cache, in a new
 context), time the first launch, then render the frame several times and report the median, min and
@@ -243,7 +243,9 @@ def _worker(args: dict, function: str = "run_suite") -> list[dict]:
     env = dict(os.environ)
     env["ALGCL_NO_CACHE"] = "1"
     if args.get("threads"):
-        env["POCL_MAX_PTHREAD_COUNT"] = env["POCL_CPU_MAX_CU_COUNT"] = str(args["threads"])
+        from .device import THREAD_VARIABLES
+
+        env.update(dict.fromkeys(THREAD_VARIABLES, str(args["threads"])))
     code = (f"import json, sys; from algcl.bench import {function}; a = json.loads(sys.argv[1]); "
             f"a.pop('threads', None); print(json.dumps({function}(**a)))")
     # Surface files by absolute path, and the child in a neutral folder: run from a checkout, the
@@ -388,22 +390,27 @@ def _ratios(mine: list[float], first: list[float]) -> float:
 
 def run_devices(surfaces: list[str], size: int = DEVICE_SIZE, runs: int = 5,
                 solvers: Sequence[str] = ("auto",), precisions: Sequence[str] = ("float", "double"),
-                devices: Sequence[str] = ("0:0",)) -> list[dict]:
+                devices: Sequence[str] | None = None) -> list[dict]:
     """The devices side by side: rows of the arithmetic peak per precision and of the suite's
     measures per surface x solver x precision, one row per device, the devices interleaved round by
     round (A, B, A, B, ...) so that the machine's slow spells fall on all of them. Each row is
     compared with the first device (the reference) that measured the same case: ``ratio`` is the
     median of the per-round ratios (time / the reference's for renders, GFLOP/s / the reference's
     for the peak) and ``differing_pixels`` the pixels whose hit or miss differs from the reference's
-    last frame. A case a device cannot build or run gives a row with its ``error``.
+    last frame. A case a device cannot build or run gives a row with its ``error``. *devices* are
+    indices such as ``"0:0"``; by default the default device alone.
 
     >>> rows = run_devices(["sphere"], size=8, runs=1, precisions=["float"])
-    >>> [(r["case"], r["device"], r["ratio"]) for r in rows]
-    [('peak', '0:0', 1.0), ('render', '0:0', 1.0)]
+    >>> [(r["case"], r["ratio"]) for r in rows]
+    [('peak', 1.0), ('render', 1.0)]
     """
     import pyopencl as cl
 
+    from .device import default_device
     from .program import SOLVERS
+
+    if devices is None:
+        devices = [default_device().index]
 
     if runs < 1 or size < 1:
         raise AlgclError("--runs and --size must be at least 1")
@@ -536,8 +543,8 @@ def bench_devices(surfaces: Sequence[str] | None = None, size: int = DEVICE_SIZE
     in this process. Returns the date, commit, *command*, machine, devices and rows.
 
     >>> result = bench_devices(["sphere"], size=8, runs=1, precisions=["float"], cold=False)
-    >>> sorted(result), [d["state"] for d in result["devices"]][:1]  # doctest: +NORMALIZE_WHITESPACE
-    (['command', 'commit', 'date', 'devices', 'load_average', 'machine', 'rows', 'seconds'], ['works'])
+    >>> sorted(result), "works" in [d["state"] for d in result["devices"]]  # doctest: +NORMALIZE_WHITESPACE
+    (['command', 'commit', 'date', 'devices', 'load_average', 'machine', 'rows', 'seconds'], True)
     """
     from .device import named_devices
 

@@ -89,6 +89,14 @@ PLATFORMS = {
     "other": Platform(),
     "c++": Platform(),  # the host's C++ compiler: algcl.opcount counts a solver's operations
 }
+# Solvers whose programs compute the surface's coefficients with every operation rounded as written,
+# whatever *contract* allows elsewhere. Yuksel's derivative chain at degree 16 takes a later root or
+# none on 10 of tests/test_certified.py's 300 Chmutov-16 rays when Intel's CPU runtime fuses the
+# coefficient code's multiply-adds, though those coefficients are within 4e-16 of their size of the
+# exact ones either way (2026-12-25): the chain is that sensitive to their last bits. With the
+# coefficient code alone unfused all 300 pass there, as with none of the program fused; unfused, the
+# coefficients are the same on every implementation. Why the chain is this sensitive is not known.
+UNFUSED_COEFFICIENTS = ("yuksel",)
 # Float programs: unsuffixed constants are float, so that no double arithmetic creeps in.
 PRECISION_OPTIONS = {"float": ("-cl-single-precision-constant",), "double": ()}
 
@@ -418,7 +426,10 @@ class Program:
             parts.append(kernel_text("count_ops.hpp"))
         parts += [kernel_text(name) for name in LAYERS]
         if self.surface is not None:
-            parts.append(self.surface.code)
+            code = self.surface.code
+            if self.contract and self.concrete_solver in UNFUSED_COEFFICIENTS:
+                code = f"#pragma OPENCL FP_CONTRACT OFF\n{code}\n#pragma OPENCL FP_CONTRACT ON\n"
+            parts.append(code)
         if self.solver is not None:
             parts += [self._solver_copy(d) for d in self.solver_degrees()]
         if self.surface is not None:

@@ -134,27 +134,29 @@ _worker_scenes: dict[tuple[str, str], object] = {}
 _threads_limited = False
 
 
-def _limit_pocl_threads() -> None:
-    """Give PoCL the worker's share of the cores (its nthreads; Dask splits a machine's cores among
-    its workers) before the worker's first context, so the workers on one machine do not
-    oversubscribe it. PoCL 3.x reads POCL_MAX_PTHREAD_COUNT and PoCL 4+ POCL_CPU_MAX_CU_COUNT,
-    both when the platform is first loaded, hence before any context (a worker that shares its
-    process with a PoCL already loaded, as with ``LocalCluster(processes=False)``, keeps its count)."""
+def _limit_threads() -> None:
+    """Give the CPU device the worker's share of the cores (its nthreads; Dask splits a machine's
+    cores among its workers) before the worker's first context, so the workers on one machine do not
+    oversubscribe it: every variable of `THREAD_VARIABLES`, which PoCL and Intel's runtime read when
+    the platform is first loaded, hence before any context (a worker that shares its process with a
+    platform already loaded, as with ``LocalCluster(processes=False)``, keeps its count)."""
     global _threads_limited
     if _threads_limited:
         return
     from distributed import get_worker
 
     threads = str(max(1, int(get_worker().state.nthreads)))
-    os.environ["POCL_MAX_PTHREAD_COUNT"] = threads
-    os.environ["POCL_CPU_MAX_CU_COUNT"] = threads
+    from .device import THREAD_VARIABLES
+
+    for name in THREAD_VARIABLES:
+        os.environ[name] = threads
     _threads_limited = True
 
 
 def _render_task(scene_class: type, text: str, filename: str, width: int, height: int, overrides: dict,
                  name: str, value: float) -> Image:
     """One frame, on a Dask worker: the scene is *scene_class* made from the parsed *text*."""
-    _limit_pocl_threads()
+    _limit_threads()
     key = (text, filename)
     if key not in _worker_scenes:
         _worker_scenes[key] = scene_class(parse_source(text, filename))

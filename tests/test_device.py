@@ -76,6 +76,13 @@ def broken_first(fresh, monkeypatch):
     return fake, fresh.device
 
 
+def _intel_remedy(real) -> str:
+    """Words of the remedy for PoCL 3.0 on an unknown CPU, where *real* is the only other device: with
+    Intel's runtime among the platforms it is named as there; otherwise how to install it."""
+    return ("is installed: --device intel" if device._platform_key(real) == "intel"
+            else "pip install intel-opencl-rt intel-cmplr-lib-rt")
+
+
 def test_the_default_skips_a_device_that_cannot_build(broken_first):
     fake, real = broken_first
     assert device.context_for(None).devices[0] == real
@@ -84,7 +91,7 @@ def test_the_default_skips_a_device_that_cannot_build(broken_first):
     assert "0:0  pthread-AMD Ryzen 9 9950X\n" in report
     assert "state: cannot build: error: unknown target CPU 'generic'" in report
     assert "1:0  " in report and "(the default)" in report.split("1:0  ")[1].split("\n")[0]
-    assert "pip install intel-opencl-rt intel-cmplr-lib-rt" in report  # the remedy, after the list
+    assert _intel_remedy(real) in report  # the remedy, after the list
 
 
 def test_no_working_device_is_one_clear_error(broken_first, monkeypatch):
@@ -95,7 +102,7 @@ def test_no_working_device_is_one_clear_error(broken_first, monkeypatch):
     assert text.startswith("no OpenCL device here can run algcl's programs (0:0 pthread-AMD Ryzen 9 9950X "
                            "(Portable Computing Language): cannot build: error: unknown target CPU "
                            "'generic'; 1:0 ")
-    assert "pip install intel-opencl-rt" in text and "LLVM 19.1" in text and "\n" not in text
+    assert _intel_remedy(broken_first[1]) in text and "LLVM 19.1" in text and "\n" not in text
 
 
 def test_a_named_device_that_cannot_build_is_an_error_with_the_reason_and_the_remedy(
@@ -106,7 +113,7 @@ def test_a_named_device_that_cannot_build_is_an_error_with_the_reason_and_the_re
     assert text.startswith("OpenCL device 0:0 pthread-AMD Ryzen 9 9950X (Portable Computing Language) cannot "
                            "build algcl's programs: error: unknown target CPU 'generic'. PoCL 3.0, which pip "
                            "installs")
-    assert "Zen 5" in text and "pip install intel-opencl-rt" in text and "\n" not in text
+    assert "Zen 5" in text and _intel_remedy(broken_first[1]) in text and "\n" not in text
     monkeypatch.setenv("PYOPENCL_CTX", "Ryzen")
     with pytest.raises(AlgclError, match="^OpenCL device 0:0 pthread-AMD Ryzen 9 9950X"):
         device.context_for(None)
@@ -338,8 +345,18 @@ def test_the_fingerprint_follows_the_libraries(tmp_path):
     assert device.icd_fingerprint(named) != device.icd_fingerprint(env)
 
 
+def _skip_where_the_default_is_bundled() -> None:
+    """Only a default on one of the system's own platforms is remembered for leaving the bundled ones
+    out: where the default is itself the bundled runtime's (pip's PoCL 3.0 cannot build on this CPU),
+    every process lists them."""
+    real = device.context_for(None).devices[0]
+    if real.platform.name.strip() in device._added_platforms:
+        pytest.skip(f"the default device is on a bundled platform ({real.platform.name.strip()})")
+
+
 @pytest.mark.skipif(not INTEL_HERE, reason="Intel's OpenCL CPU runtime is not installed in this environment")
 def test_a_default_render_leaves_the_bundled_runtime_out_once_the_default_is_known(tmp_path):
+    _skip_where_the_default_is_bundled()
     cache_dir = tmp_path / "cache"
     args = ["render", "steiner", "--size", "16x16", "-o", str(tmp_path / "s.png")]
     first = _cli_child(args, tmp_path, cache_dir)  # every platform listed: the default remembered
@@ -359,6 +376,7 @@ def test_a_default_render_leaves_the_bundled_runtime_out_once_the_default_is_kno
 def test_a_remembered_default_that_is_no_longer_the_default_means_the_command_again(tmp_path):
     import json
 
+    _skip_where_the_default_is_bundled()
     cache_dir = tmp_path / "cache"
     args = ["render", "steiner", "--size", "16x16", "-o", str(tmp_path / "s.png")]
     first = _cli_child(args, tmp_path, cache_dir)

@@ -196,3 +196,19 @@ __kernel void fused(__global const real *abc, __global real *out)
         got[contract] = out.tolist()
     assert got[False] == [0.0, 0.0], got
     assert all(v in (0.0, -(2.0**(-2 * p))) for v in got[True]), got  # fused or not, nothing else
+
+
+@pytest.mark.parametrize("solver", ["yuksel", "bernstein"])
+def test_yuksel_programs_compute_the_coefficients_unfused(solver):
+    """`UNFUSED_COEFFICIENTS`: in a yuksel program, and only there, the surface's code lies between
+    ``FP_CONTRACT OFF`` and ``ON``, whatever *contract* allows in the rest of the program."""
+    from algcl.program import UNFUSED_COEFFICIENTS
+
+    surface = algcl.load("chmutov-16").surface
+    text = Program("double", 1, surface=surface, solver=solver, effects=None).text
+    code = surface.code
+    at = text.index(code)
+    unfused = text[:at].endswith("#pragma OPENCL FP_CONTRACT OFF\n")
+    assert unfused is (solver in UNFUSED_COEFFICIENTS)
+    if unfused:
+        assert text[at + len(code):].startswith("\n#pragma OPENCL FP_CONTRACT ON\n")

@@ -199,15 +199,23 @@ def test_explorer_rerenders_on_each_control(kummer):
 
 
 def _worker_report():
-    """On a worker that rendered: the PoCL thread settings, and the compute units of the device it
-    rendered on (the default device)."""
+    """On a worker that rendered: its thread settings, and the CPU time over the wall time of frames
+    of its scene on the default device (near 1 where the device runs one thread, near the cores where
+    it runs one a core, whatever it reports as its compute units)."""
+    import time
+
     import algcl.device
     import algcl.sweep
 
     if not algcl.sweep._worker_scenes:
-        return None  # it rendered nothing (asking PoCL now would load it with every thread)
-    return (os.environ["POCL_MAX_PTHREAD_COUNT"], os.environ["POCL_CPU_MAX_CU_COUNT"],
-            algcl.device.context_for(None).devices[0].max_compute_units)
+        return None  # it rendered nothing (asking the platforms now would load them with every thread)
+    scene = next(iter(algcl.sweep._worker_scenes.values()))
+    scene.render(64, 64)
+    wall, cpu = time.perf_counter(), time.process_time()
+    for _ in range(4):
+        scene.render(384, 384)
+    ratio = (time.process_time() - cpu) / (time.perf_counter() - wall)
+    return tuple(os.environ[v] for v in algcl.device.THREAD_VARIABLES), ratio
 
 
 @pytest.mark.slow
@@ -231,8 +239,8 @@ def test_a_sweep_on_a_dask_cluster_gives_the_local_frames(kummer, tmp_path, monk
         assert a.metadata["sweep"] == b.metadata["sweep"]
         assert np.array_equal(a.rgba, b.rgba) and np.array_equal(a.normal, b.normal)
         assert np.array_equal(a.depth, b.depth)
-    # Each worker that rendered gave PoCL its one thread.
-    assert reports and all(r == ("1", "1", 1) for r in reports), reports
+    # Each worker that rendered gave the CPU device its one thread.
+    assert reports and all(names == ("1",) * 4 and ratio < 1.4 for names, ratio in reports), reports
     import OpenImageIO as oiio
 
     for i, a in enumerate(local):
