@@ -69,6 +69,9 @@ class Platform:
     # (whatever the process had), and each named in the program's text as ENV_<name> so that a
     # binary or kernel cached under other settings is never reused.
     environment: tuple[tuple[str, int], ...] = ()
+    # Rays a work-item traces by default on a CPU device (`lanes_for`): 0 for the device's preferred
+    # vector width for the precision; k > 0 for k times its native vector width.
+    native_lanes: int = 0
 
 
 # Per platform, in one table. ELEMENTWISE_BUILTINS (kernels/maths.cl): PoCL's fabs, fmin, fmax,
@@ -84,7 +87,13 @@ class Platform:
 PLATFORMS = {
     "pocl": Platform(defines=(("ELEMENTWISE_BUILTINS", 1),),
                      environment=(("POCL_FORCE_PARALLEL_OUTER_LOOP", 0),)),
-    "intel": Platform(),
+    # Intel's CPU runtime prefers a vector width of 1 (it vectorises across work-items itself), but
+    # the packets' lane-synchronous loops run faster as its explicit vectors: on AMD Zen 5 (AVX-512:
+    # native widths 8 doubles, 16 floats) 16 rays a work-item took 0.35-0.59 of one ray's frame time
+    # in double and 0.25-0.67 in float, 8 rays 0.40-0.78 and 0.60-1.37 (7 surfaces, sphere to
+    # Chmutov-16, 1024x1024, 5 alternating rounds, 2026-12-25, docs/performance.md). Twice the native
+    # width, at most 16: 16 either way there, 8 doubles and 16 floats on AVX2 (not measured).
+    "intel": Platform(native_lanes=2),
     "nvidia": Platform(),
     "other": Platform(),
     "c++": Platform(),  # the host's C++ compiler: algcl.opcount counts a solver's operations
@@ -168,12 +177,24 @@ def solver_for(solver: str | None, degree: int, precision: str = "double") -> st
     return solver
 
 
+def _is_cpu(device) -> bool:
+    import pyopencl as cl
+
+    return bool(device.type & cl.device_type.CPU)
+
+
 def lanes_for(context, precision: str) -> int:
     """Rays per work-item for this device and precision: its preferred vector width (PoCL on AVX2:
-    8 floats, 4 doubles; GPUs prefer 1, their work-items already are SIMD lanes)."""
+    8 floats, 4 doubles; GPUs prefer 1, their work-items already are SIMD lanes), or a multiple of
+    its native width on a CPU where its implementation's `PLATFORMS` row says so (Intel's CPU
+    runtime: twice the native width); a `TILES` width, at most 16."""
     device = context.devices[0]
-    width = (device.preferred_vector_width_double if precision == "double"
-             else device.preferred_vector_width_float)
+    double = precision == "double"
+    factor = PLATFORMS[platform_of(context)].native_lanes
+    if factor and _is_cpu(device):
+        width = factor * (device.native_vector_width_double if double else device.native_vector_width_float)
+    else:
+        width = device.preferred_vector_width_double if double else device.preferred_vector_width_float
     return max((w for w in TILES if w <= width), default=1)
 
 

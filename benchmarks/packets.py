@@ -2,6 +2,7 @@
 
     python benchmarks/packets.py                          # 1024x1024, kummer and barth-sextic, 3 runs
     python benchmarks/packets.py --size 512 --runs 5 --surfaces kummer --solvers yuksel closed
+    python benchmarks/packets.py --widths 1 4 8 16 --runs 5 --surfaces steiner barth-sextic   # every width
 
 "scalar" is one ray per work-item (lanes = 1, what a
 GPU gets); "packet" is the device's lane count for the precision (`algcl.program.lanes_for`: 4
@@ -9,15 +10,23 @@ doubles or 8 floats on AVX2). Each (surface, solver, precision, lanes) is built 
 warm up; then, --runs times, a scalar frame and a packet frame right after each other, so the ratio
 (the median of the per-round ratios) is measured side by side on this shared, noisy machine. Every
 solver is lane-synchronous in packets.
+
+With --widths, the auto solver only, each width a column: milliseconds a frame (the median) and, in
+parentheses, the median of the per-round ratios to the first width's frame, the widths taking turns
+within each round; the last column is the width `lanes_for` picks on this device.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
+import sys
+import time
+from pathlib import Path
 
 import algcl
-from algcl.bench import run_header
+from algcl.bench import commit, run_header
 from algcl.device import context_for
 from algcl.program import SOLVERS, lanes_for
 
@@ -37,9 +46,15 @@ def main() -> None:
     ap.add_argument("--solvers", nargs="+", default=list(SOLVERS))
     ap.add_argument("--precisions", nargs="+", default=["double", "float"])
     ap.add_argument("--device")
+    ap.add_argument("--widths", nargs="+", type=int,
+                    help="rays a work-item to set side by side (auto solver)")
+    ap.add_argument("--json", help="with --widths: add the run to this file (created if absent)")
     args = ap.parse_args()
 
     context = context_for(args.device)
+    if args.widths:
+        widths(args, context)
+        return
     print(run_header(args.device, f"{args.size}x{args.size} primary rays, median of {args.runs}"))
     print("| surface | degree | solver | precision | lanes | scalar Mrays/s | packet | ratio |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
@@ -62,6 +77,39 @@ def main() -> None:
                 ratio = statistics.median(s / p for s, p in zip(seconds["scalar"], seconds["packet"]))
                 print(f"| {name} | {degree} | {solver} | {precision} | {lanes['packet']} | "
                       f"{rate['scalar']:.2f} | {rate['packet']:.2f} | {ratio:.2f} |", flush=True)
+
+
+def widths(args, context) -> None:
+    """Each of args.widths side by side, per surface and precision, the auto solver."""
+    size = f"{args.size}x{args.size}"
+    print(run_header(args.device, f"{size} primary rays, auto solver, median of {args.runs}"))
+    heads = [f"{w} ms (/ {args.widths[0]})" for w in args.widths]
+    print("| surface | degree | precision | " + " | ".join(heads) + " | lanes_for |")
+    print("| --- | --- | --- | " + " | ".join("---" for _ in args.widths) + " | --- |")
+    rows = []
+    for precision in args.precisions:
+        for name in args.surfaces:
+            scene = algcl.load(name)
+            options = {"precision": precision, "device": args.device}
+            for w in args.widths:
+                frame(scene, args.size, lanes=w, **options)
+            seconds: dict[int, list[float]] = {w: [] for w in args.widths}
+            for _ in range(args.runs):
+                for w in args.widths:
+                    seconds[w].append(frame(scene, args.size, lanes=w, **options))
+            first = seconds[args.widths[0]]
+            cells = [f"{statistics.median(s) * 1e3:.1f} "
+                     f"({statistics.median(a / b for a, b in zip(s, first)):.2f})" for s in seconds.values()]
+            print(f"| {name} | {scene.surface.max_part_degree} | {precision} | " + " | ".join(cells)
+                  + f" | {lanes_for(context, precision)} |", flush=True)
+            rows.append({"surface": name, "precision": precision, "lanes_for": lanes_for(context, precision),
+                         "seconds": {str(w): s for w, s in seconds.items()}})
+    if args.json:
+        path = Path(args.json)
+        runs = json.loads(path.read_text()) if path.exists() else []
+        runs.append({"date": time.strftime("%Y-%m-%d %H:%M"), "commit": commit(),
+                     "command": " ".join(sys.argv), "machine": run_header(args.device), "rows": rows})
+        path.write_text(json.dumps(runs, indent=1) + "\n")
 
 
 if __name__ == "__main__":

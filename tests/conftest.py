@@ -174,13 +174,17 @@ def cxx():
 def device_lanes(context):
     """The rays per work-item a render on the device traces by default, per precision it has,
     worked out here apart from algcl.program.lanes_for: the largest power of two up to the device's
-    preferred vector width for the precision, at most 16."""
+    preferred vector width for the precision (on Intel's CPU runtime, twice its native width), at
+    most 16."""
     from algcl.program import device_has_double
 
     dev = context.devices[0]
-    widths = {"float": dev.preferred_vector_width_float}
-    if device_has_double(context):
-        widths["double"] = dev.preferred_vector_width_double
+    if "intel" in dev.platform.name.lower() and dev.type & 2:  # CL_DEVICE_TYPE_CPU
+        widths = {"float": 2 * dev.native_vector_width_float, "double": 2 * dev.native_vector_width_double}
+    else:
+        widths = {"float": dev.preferred_vector_width_float, "double": dev.preferred_vector_width_double}
+    if not device_has_double(context):
+        del widths["double"]
     return {p: min(16, 1 << (max(int(w), 1).bit_length() - 1)) for p, w in widths.items()}
 
 
