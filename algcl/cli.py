@@ -250,6 +250,11 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--probe", action="store_true",
                    help="probe every device (by default only until the default is found)")
     sub.add_parser("surfaces", help="list the shipped surfaces")
+    v = sub.add_parser("serve", help="keep a resident process that later `algcl render` commands run in "
+                       "(docs/performance.md: The command-line process)")
+    v.add_argument("--idle", type=float, default=600.0, metavar="SECONDS",
+                   help="end after this long without a request (default: 600)")
+    v.add_argument("--stop", action="store_true", help="end the server for this environment's settings")
     return ap
 
 
@@ -546,6 +551,18 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
+def _serve(args) -> int:
+    from . import server
+
+    if args.stop:
+        if not server.stop():
+            print("algcl: no server runs for this environment's settings", file=sys.stderr)
+        return 0
+    if not (math.isfinite(args.idle) and args.idle > 0):
+        raise AlgclError(f"--idle must be a positive number of seconds, not {args.idle:g}")
+    return server.serve(main, args.idle)
+
+
 def _run(args) -> int:
     """Carry out the parsed command; its exit status."""
     if args.command == "render":
@@ -560,6 +577,8 @@ def _run(args) -> int:
         _accuracy(args)
     elif args.command == "devices":
         _devices(args.probe)
+    elif args.command == "serve":
+        return _serve(args)
     else:
         from .sources import shipped_surfaces, surface_title
 
@@ -575,12 +594,17 @@ def run() -> None:
     and closed by then. Where flushing fails, or a thread of Python's other than this one is still
     running, the interpreter ends the process as usual instead (it reports the failure, it waits
     for the thread). A render without ``--device`` lists only the platforms its default device
-    needs (`algcl.device.default_only`)."""
+    needs (`algcl.device.default_only`). Where ``algcl serve`` runs with this environment's settings,
+    a render is sent to it instead (`algcl.server`), and this process loads neither numpy nor
+    pyopencl."""
     import threading
 
     global _own_process
     _own_process = True
-    status = main()
+    from .server import forward
+
+    served = forward(sys.argv[1:])  # a server for this environment's settings runs the command
+    status = main() if served is None else served
     try:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -187,10 +187,17 @@ def lanes_for(context, precision: str) -> int:
     """Rays per work-item for this device and precision: its preferred vector width (PoCL on AVX2:
     8 floats, 4 doubles; GPUs prefer 1, their work-items already are SIMD lanes), or a multiple of
     its native width on a CPU where its implementation's `PLATFORMS` row says so (Intel's CPU
-    runtime: twice the native width); a `TILES` width, at most 16."""
+    runtime: twice the native width); a `TILES` width, at most 16. ``ALGCL_LANES`` overrides the
+    choice: a width, or ``preferred`` for the preferred vector width whatever the row says."""
     device = context.devices[0]
     double = precision == "double"
-    factor = PLATFORMS[platform_of(context)].native_lanes
+    setting = os.environ.get("ALGCL_LANES", "").strip().lower()
+    if setting not in ("", "auto", "preferred"):
+        if not (setting.isdigit() and int(setting) in TILES):
+            raise AlgclError(f"ALGCL_LANES must be one of {', '.join(map(str, TILES))}, auto or preferred, "
+                             f"not '{setting}'")
+        return int(setting)
+    factor = 0 if setting == "preferred" else PLATFORMS[platform_of(context)].native_lanes
     if factor and _is_cpu(device):
         width = factor * (device.native_vector_width_double if double else device.native_vector_width_float)
     else:

@@ -9,7 +9,9 @@ Each surface is drawn by
 * algcl: `Scene.render` with its defaults (solver auto, double precision on PoCL's CPU device),
   timed around the call on a warm program (built by a first, untimed render); and, for fairness,
   the command line ``algcl render NAME --size WxH -o out.png`` timed as a process (Python start,
-  imports, the cached compile and PoCL build, the render and the PNG);
+  imports, the cached compile and PoCL build, the render and the PNG: algcl-cli, with
+  ALGCL_NO_SERVER set), and the same command sent to an ``algcl serve`` that the benchmark starts
+  first (algcl-served: the client's whole process);
 * povray: POV-Ray's ``polynomial`` object with P's exact coefficients (printed from
   `CompiledSurface.exact_polynomial` as doubles), ``clipped_by`` and ``bounded_by`` algcl's clip
   sphere, algcl's camera written as POV's location, direction, right and up vectors (so the picture
@@ -60,7 +62,7 @@ import algcl
 from algcl.device import context_for
 
 SURFACES = ["steiner", "kummer", "barth-sextic", "endrass-octic", "chmutov-16"]
-TOOLS = ["algcl", "algcl-cli", "povray", "povray-sturm", "surf", "surf-bisection"]
+TOOLS = ["algcl", "algcl-cli", "algcl-served", "povray", "povray-sturm", "surf", "surf-bisection"]
 # POV-Ray 3.7 refuses order 36 ("Order of polynom is out of range") and 3.7.0.10 crashes on order 35;
 # surf's manual page gives degree 30 (surf 1.0.6 drew x^n + y^n + z^n = 1 for n = 40 and 60 too).
 POV_MAX_ORDER, SURF_MAX_DEGREE = 34, 30
@@ -268,12 +270,14 @@ class Surface:
         self.view = View(self.scene, size)
         self.poly = exact_polynomial(self.scene)
         self.degree = max(sum(e) for e in self.poly)
-        self.tools, self.skipped = {"algcl": self.algcl, "algcl-cli": self.algcl_cli}, {}
+        self.tools = {"algcl": self.algcl, "algcl-cli": self.algcl_cli, "algcl-served": self.algcl_served}
+        self.skipped = {}
         cli = shutil.which("algcl") or os.path.join(os.path.dirname(sys.executable), "algcl")
         self.cli = cli if os.path.exists(cli) else None
         if self.cli is None:
-            self.skipped["algcl-cli"] = "the algcl command is not on PATH"
-            del self.tools["algcl-cli"]
+            for tool in ("algcl-cli", "algcl-served"):
+                self.skipped[tool] = "the algcl command is not on PATH"
+                del self.tools[tool]
         pov, surf = binaries["povray"], binaries["surf"]
         if pov is None:
             self.skipped["povray"] = self.skipped["povray-sturm"] = "povray is not installed"
@@ -310,13 +314,18 @@ class Surface:
         img = self.scene.render(self.size, self.size)
         return time.perf_counter() - start, _rgb8(img), img.hits
 
-    def algcl_cli(self):
-        out = os.path.join(self.work, f"{self.label}-algcl-cli.png")
+    def algcl_cli(self, served: bool = False):
+        """The `algcl render` process: its own (ALGCL_NO_SERVER), or sent to `algcl serve`."""
+        out = os.path.join(self.work, f"{self.label}-algcl-{'served' if served else 'cli'}.png")
         name = os.path.abspath(self.name) if os.path.exists(self.name) else self.name
+        env = dict(os.environ) if served else {**os.environ, "ALGCL_NO_SERVER": "1"}
         seconds = timed([self.cli, "render", name, "--size", f"{self.size}x{self.size}", "-o", out],
-                        self.work)
+                        self.work, env)
         rgb = read_png(out, 3)  # 8-bit sRGB without alpha: the hits are where it is not the background
         return seconds, rgb, (rgb != srgb(algcl.scene.DEFAULTS["background"])).any(axis=2)
+
+    def algcl_served(self):
+        return self.algcl_cli(served=True)
 
     def _pov(self, binary: str, path: str):
         out = path[:-4] + ".png"
@@ -390,15 +399,38 @@ def main() -> None:
           f"{dev.platform.name.strip()} {dev.driver_version}); {args.size}x{args.size}")
     print(f"# seconds per frame: median of {args.runs} alternating rounds of wall-clock time; a peer's "
           "time is its whole process (start, parse, render, write); algcl is Scene.render on a warm "
-          "program, algcl-cli the `algcl render` process")
+          "program, algcl-cli the `algcl render` process, algcl-served that process sent to `algcl serve`")
     print("# wrong: fraction of all pixels whose hit/miss differs from the reference, algcl in double "
           "precision with the descartes solver at tolerance 1e-14 (surf: P moved into surf's fixed "
           "camera frame, same rays)")
     print(f"# POV-Ray with +WT{args.threads}, surf with SURFALGGEO_NPROCESSORS={args.threads}; algcl / tool "
           "is the ratio of median times (0.1 or less: algcl at least 10x faster)")
     print("| surface | degree | tool | s/frame (median) | min | max | algcl / tool | tool / algcl "
-          "| algcl-cli / tool | wrong pixels |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| algcl-cli / tool | algcl-served / tool | wrong pixels |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    server = None
+    if "algcl-served" in args.tools and shutil.which("algcl"):
+        # `algcl serve` for the algcl-served rounds, in this process's environment (the clients'),
+        # ended with the benchmark.
+        server = subprocess.Popen(["algcl", "serve", "--idle", "3600"], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True)
+        server.stderr.readline()  # "algcl: serving render at ...": it listens
+    try:
+        measure(args, binaries, rows)
+    finally:
+        if server is not None:
+            server.kill()
+            subprocess.run(["algcl", "serve", "--stop"], capture_output=True)
+    print(f"# pictures in {args.images}: NAME-TOOL.png, NAME-TOOL-diff.png (red: extra hit, cyan: "
+          "missed hit), NAME-sheet.png (reference, then the tools; their differences below)")
+    if args.json:
+        device = f"{dev.name.strip()} ({dev.platform.name.strip()} {dev.driver_version})"
+        add_run(args.json, {"date": started, "commit": _commit(), "device": device, "rows": rows,
+                            "command": "python benchmarks/peers.py " + " ".join(sys.argv[1:])})
+
+
+def measure(args, binaries: dict, rows: list[dict]) -> None:
+    """The rounds of every surface and tool: the table's rows printed, and added to *rows*."""
     with tempfile.TemporaryDirectory(prefix="algcl-peers-") as work:
         for name in args.surfaces:
             s = Surface(name, args.size, work, binaries, args.threads)
@@ -419,7 +451,7 @@ def main() -> None:
                         continue
                     times[tool].append(seconds)
                     pictures.setdefault(tool, (rgb, mask))
-            ours, cli = (statistics.median(times[t]) if t in times else math.nan for t in TOOLS[:2])
+            ours, cli, served = (statistics.median(times[t]) if t in times else math.nan for t in TOOLS[:3])
             panels, diffs = [ref_rgb], [difference(ref, ref)]
             write_png(os.path.join(args.images, f"{s.label}-reference.png"), ref_rgb)
             for tool in tools:
@@ -429,22 +461,17 @@ def main() -> None:
                 med = statistics.median(times[tool])
                 print(f"| {name} | {s.degree} | {tool} | {med:.3f} | {min(times[tool]):.3f} | "
                       f"{max(times[tool]):.3f} | {ours / med:.3f} | {med / ours:.1f}x | {cli / med:.2f} | "
-                      f"{wrong:.5f} |", flush=True)
+                      f"{served / med:.2f} | {wrong:.5f} |", flush=True)
                 rows.append({"surface": name, "degree": s.degree, "tool": tool, "median_s": round(med, 4),
                              "min_s": round(min(times[tool]), 4), "max_s": round(max(times[tool]), 4),
                              "algcl_over_tool": round(ours / med, 4), "tool_over_algcl": round(med / ours, 2),
-                             "algcl_cli_over_tool": round(cli / med, 3), "wrong_pixels": wrong})
+                             "algcl_cli_over_tool": round(cli / med, 3),
+                             "algcl_served_over_tool": round(served / med, 3), "wrong_pixels": wrong})
                 write_png(os.path.join(args.images, f"{s.label}-{tool}.png"), rgb)
                 write_png(os.path.join(args.images, f"{s.label}-{tool}-diff.png"), difference(mask, ref))
                 panels.append(rgb)
                 diffs.append(difference(mask, ref))
             write_png(os.path.join(args.images, f"{s.label}-sheet.png"), sheet(panels + diffs, len(panels)))
-    print(f"# pictures in {args.images}: NAME-TOOL.png, NAME-TOOL-diff.png (red: extra hit, cyan: "
-          "missed hit), NAME-sheet.png (reference, then the tools; their differences below)")
-    if args.json:
-        device = f"{dev.name.strip()} ({dev.platform.name.strip()} {dev.driver_version})"
-        add_run(args.json, {"date": started, "commit": _commit(), "device": device, "rows": rows,
-                            "command": "python benchmarks/peers.py " + " ".join(sys.argv[1:])})
 
 
 def _commit() -> str:

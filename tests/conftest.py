@@ -34,6 +34,12 @@ import pytest
 # which costs more than the build itself (docs/performance.md). tests/test_cli_speed.py's processes
 # keep and load binaries, as a render does by default. ALGCL_NO_BINARIES=0 keeps them here too.
 os.environ.setdefault("ALGCL_NO_BINARIES", "1")
+# Renders that name no width trace the device's preferred vector width (algcl.program.lanes_for's
+# ALGCL_LANES): Intel's CPU runtime builds its default of 16 rays a work-item ~4x slower than one ray
+# (a sphere's program: 19 s against 2.7 s cold, the cores busy), and the session builds hundreds of
+# programs. .ci/run's device stage sets ALGCL_LANES=auto, every device's own default, and names every
+# width besides; ALGCL_LANES=auto here does the same for this session.
+os.environ.setdefault("ALGCL_LANES", "preferred")
 
 WIDTHS = (1, 2, 4, 8, 16)  # every packet width a program may trace (algcl.program.TILES)
 # In the fast subset: the packet width compared with one ray, and the lanes of the certified suite.
@@ -174,12 +180,15 @@ def cxx():
 def device_lanes(context):
     """The rays per work-item a render on the device traces by default, per precision it has,
     worked out here apart from algcl.program.lanes_for: the largest power of two up to the device's
-    preferred vector width for the precision (on Intel's CPU runtime, twice its native width), at
-    most 16."""
+    preferred vector width for the precision (on Intel's CPU runtime, twice its native width, unless
+    ALGCL_LANES says ``preferred``; a width it names), at most 16."""
     from algcl.program import device_has_double
 
     dev = context.devices[0]
-    if "intel" in dev.platform.name.lower() and dev.type & 2:  # CL_DEVICE_TYPE_CPU
+    setting = os.environ.get("ALGCL_LANES", "auto")
+    if setting.isdigit():
+        return dict.fromkeys(["float", "double"] if device_has_double(context) else ["float"], int(setting))
+    if setting == "auto" and "intel" in dev.platform.name.lower() and dev.type & 2:  # CL_DEVICE_TYPE_CPU
         widths = {"float": 2 * dev.native_vector_width_float, "double": 2 * dev.native_vector_width_double}
     else:
         widths = {"float": dev.preferred_vector_width_float, "double": dev.preferred_vector_width_double}

@@ -212,3 +212,20 @@ def test_yuksel_programs_compute_the_coefficients_unfused(solver):
     assert unfused is (solver in UNFUSED_COEFFICIENTS)
     if unfused:
         assert text[at + len(code):].startswith("\n#pragma OPENCL FP_CONTRACT ON\n")
+
+
+def test_algcl_lanes_sets_the_default_width_or_is_refused(context, monkeypatch):
+    """``ALGCL_LANES``: a width is the default for every precision; ``preferred`` the device's preferred
+    vector width; anything else a clear error."""
+    from algcl.program import TILES, lanes_for
+
+    for width in TILES:
+        monkeypatch.setenv("ALGCL_LANES", str(width))
+        assert lanes_for(context, "float") == lanes_for(context, "double") == width
+    monkeypatch.setenv("ALGCL_LANES", "preferred")
+    preferred = context.devices[0].preferred_vector_width_float
+    assert lanes_for(context, "float") == max(w for w in TILES if w <= max(preferred, 1))
+    for bad in ("3", "32", "many"):
+        monkeypatch.setenv("ALGCL_LANES", bad)
+        with pytest.raises(AlgclError, match="ALGCL_LANES must be one of 1, 2, 4, 8, 16"):
+            lanes_for(context, "float")
