@@ -115,14 +115,20 @@ def _serve_one(main, request: dict) -> dict:
         if not argv or argv[0] not in SERVED_COMMANDS:
             raise ValueError(f"only {', '.join(SERVED_COMMANDS)} is served, not {argv[:1]}")
         os.chdir(cwd)
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        print(f"algcl: error: the server could not run the request: {exc}", file=err)
+        return {"status": 1, "stdout": "", "stderr": err.getvalue()}
+    try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
                 status = main(argv)
             except SystemExit as exc:  # argparse: a malformed command line
                 status = exc.code if isinstance(exc.code, int) else 2
-    except (OSError, KeyError, TypeError, ValueError) as exc:
-        print(f"algcl: error: the server could not run the request: {exc}", file=err)
-        status = 1
+            except Exception:  # noqa: BLE001 - a bug: its traceback, as the command's own process shows it
+                import traceback
+
+                traceback.print_exc()
+                status = 1
     finally:
         os.chdir(home)
     return {"status": status, "stdout": out.getvalue(), "stderr": err.getvalue()}

@@ -137,3 +137,24 @@ def test_an_idle_server_ends_by_itself(env, tmp_path):
         s.close()
     bad = _algcl(["serve", "--idle", "-1"], tmp_path, env)
     assert bad.returncode == 1 and "--idle must be a positive number" in bad.stderr
+
+
+def test_a_request_the_server_cannot_run_is_answered_not_fatal(tmp_path):
+    """`_serve_one`: a malformed request, a folder that is gone and a command's own bug each give a
+    status of 1 and a message, and the server's folder stays its own."""
+    from algcl.server import _serve_one
+
+    def buggy(argv):
+        print("started")
+        raise RuntimeError("a bug")
+
+    home = os.getcwd()
+    gone = str(tmp_path / "gone")
+    for request, words in (({"argv": "render", "cwd": "/"}, "a request is"),
+                           ({"argv": ["compile", "x"], "cwd": "/"}, "only render is served"),
+                           ({"argv": ["render"], "cwd": gone}, "could not run the request")):
+        reply = _serve_one(buggy, request)
+        assert reply["status"] == 1 and words in reply["stderr"] and os.getcwd() == home
+    reply = _serve_one(buggy, {"argv": ["render"], "cwd": str(tmp_path)})
+    assert reply["status"] == 1 and reply["stdout"] == "started\n"
+    assert "RuntimeError: a bug" in reply["stderr"] and os.getcwd() == home
