@@ -39,11 +39,8 @@ def __getattr__(name: str):
         value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
         globals()[name] = value
         return value
-    try:  # a submodule, as `algcl.device` after `import algcl`
+    if (_Path(__file__).parent / f"{name}.py").is_file():  # a module, as `algcl.device` after `import algcl`
         return importlib.import_module(f".{name}", __name__)
-    except ModuleNotFoundError as exc:
-        if exc.name != f"{__name__}.{name}":
-            raise
     raise AttributeError(f"module 'algcl' has no attribute '{name}'")
 
 

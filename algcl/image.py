@@ -1,8 +1,8 @@
 """The result of a render: RGBA, depth and normals as numpy arrays, and how they were made.
 
-Writing files is `algcl.write`'s: it sets `Image.writer` when it is imported (``import algcl``
-imports it), and `Image.save` and `Image._repr_png_` go through that writer, so this module needs
-nothing of write.py.
+Writing files is `algcl.write`'s: it sets `Image.writer` when it is imported, and `Image.save` and
+`Image._repr_png_` go through that writer, loading algcl.write by name at their first use (it
+imports this module, so this one never imports it).
 """
 
 from __future__ import annotations
@@ -119,7 +119,11 @@ class Image:
 
     def _writer(self) -> Writer:
         if self.writer is None:
-            raise AlgclError("images are written by algcl.write: import it to save or show one")
+            import importlib
+
+            importlib.import_module("algcl.write")  # sets Image.writer
+        if self.writer is None:
+            raise AlgclError("images are written by algcl.write, which set no writer")
         return self.writer
 
 

@@ -12,8 +12,12 @@ folder, the Python that runs it, the user, and every environment variable algcl 
 implementation reads (`SETTINGS_PREFIXES`). A client whose settings differ finds no socket under
 its own name and runs the command itself; so does one that finds no server, or a server that does
 not answer (then it says nothing either, since a served command and its own are the same). Only
-``render`` is served; one request at a time, in the order they come. ``ALGCL_NO_SERVER=1`` keeps a
-command in its own process. A served render shows no progress bar.
+``render`` is served, one request at a time: a client whose request the server has not taken within
+`ACK_SECONDS` (it is busy with another, or stopped) runs the command itself. ``ALGCL_NO_SERVER=1``
+keeps a command in its own process. A served render shows no progress bar, and Ctrl-C ends the
+client only: the server finishes the render it was sent. What the server cannot see change (an
+upgraded numpy, pyopencl or OpenCL implementation) needs ``algcl serve --stop`` and a new server;
+algcl's own files and the OpenCL loader's folder are watched (`WATCHED`).
 
 The socket lives in a folder of the user's own under the temporary folder, mode 0700, which the
 client and the server refuse where another user owns it or others may enter it. The server ends
@@ -27,6 +31,7 @@ False
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import hashlib
 import io
 import json
@@ -42,7 +47,14 @@ from .version import __version__
 # OpenCL loader and implementations (PoCL, Intel's CPU runtime, NVIDIA's). A server serves only
 # clients with the same values of every one (the socket's name hashes them).
 SETTINGS_PREFIXES = ("ALGCL_", "PYOPENCL_", "POCL_", "OCL_", "OPENCL_", "CL_CONFIG_", "DPCPP_", "CUDA_",
-                     "OPENBLAS_", "OMP_", "TMPDIR", "HOME", "XDG_CACHE_HOME")
+                     "OPENBLAS_", "OMP_", "TMPDIR", "HOME", "XDG_CACHE_HOME", "LD_LIBRARY_PATH", "LD_PRELOAD",
+                     "PYTHONPATH", "PYTHONHOME")
+# Files whose change a server cannot see: algcl's own (an editable install's edits) and the OpenCL
+# loader's folder of implementations. Their modification times go into the socket's name too; an
+# upgrade of numpy, pyopencl or an OpenCL implementation needs `algcl serve --stop` and a new server.
+WATCHED = (Path(__file__).resolve().parent, Path("/etc/OpenCL/vendors"))
+ACK = b"ok\n"  # the server's word that it has read a request and will answer it
+ACK_SECONDS = 5.0  # a client waits this long for it, then runs the command itself (a busy or stopped server)
 SERVED_COMMANDS = ("render",)
 IDLE_SECONDS = 600.0
 # Unix sockets and user ids: where either is missing (Windows), every command runs in its own process.
@@ -50,54 +62,92 @@ SUPPORTED = hasattr(socket, "AF_UNIX") and hasattr(os, "getuid")
 MAX_REQUEST_BYTES = 1 << 20
 
 
+MAX_SOCKET_PATH = 100  # bytes: Unix sockets' paths end at 104-108 bytes, by system
+
+
 def _folder() -> Path:
-    """The user's folder of sockets (`serve` makes it, mode 0700)."""
-    return Path(tempfile.gettempdir()) / f"algcl-{os.getuid()}"
+    """The user's folder of sockets (`serve` makes it, mode 0700): under $XDG_RUNTIME_DIR where set,
+    else under $TMPDIR or /tmp (not `tempfile.gettempdir`, which writes a file to choose)."""
+    root = os.environ.get("XDG_RUNTIME_DIR") or os.environ.get("TMPDIR") or tempfile.tempdir or "/tmp"
+    return Path(root) / f"algcl-{os.getuid()}"
 
 
 def _folder_is_private(folder: Path) -> bool:
-    """Whether the folder is this user's own and no one else may enter it."""
+    """Whether the folder is a folder (not a link to one) of this user's own that no one else may enter."""
+    import stat
+
     try:
-        info = folder.stat()
+        info = folder.lstat()
     except OSError:
         return False
-    return info.st_uid == os.getuid() and info.st_mode & 0o077 == 0
+    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and info.st_mode & 0o077 == 0
 
 
 def socket_path(environ: dict | None = None) -> Path:
     """Where the server for a process with these settings (default: this process's environment)
     listens: the hash of algcl's version and folder, the Python, and `SETTINGS_PREFIXES`' values."""
     environ = os.environ if environ is None else environ
-    settings = sorted((k, v) for k, v in environ.items() if k.startswith(SETTINGS_PREFIXES))
-    key = json.dumps([__version__, str(Path(__file__).resolve().parent), sys.executable, settings])
+    settings = sorted((k, v) for k, v in environ.items()
+                      if k.startswith(SETTINGS_PREFIXES) and k != "ALGCL_NO_SERVER")
+    times = []
+    for folder in WATCHED:
+        try:
+            times += sorted((p.name, p.stat().st_mtime_ns) for p in folder.iterdir())
+        except OSError:
+            times.append((str(folder), None))
+    key = json.dumps([__version__, str(Path(__file__).resolve().parent), sys.executable, settings, times])
     return _folder() / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.sock"
 
 
-def _send(path: Path, request: dict, timeout: float | None) -> dict:
-    """One request to the server at *path*, its reply."""
+def _send(path: Path, request: dict) -> dict:
+    """One request to the server at *path*, its reply; OSError where the server does not take it
+    within ACK_SECONDS (busy with another, stopped, dead)."""
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-        s.settimeout(timeout)
+        s.settimeout(ACK_SECONDS)
         s.connect(str(path))
         s.sendall(json.dumps(request).encode() + b"\n")
-        s.shutdown(socket.SHUT_WR)
+        ack = b""
+        while len(ack) < len(ACK):
+            chunk = s.recv(len(ACK) - len(ack))
+            if not chunk:
+                raise ConnectionError("the server closed the connection")
+            ack += chunk
+        if ack != ACK:
+            raise ConnectionError("not an algcl server")
         s.settimeout(None)  # a render takes what it takes
         reply = b"".join(iter(lambda: s.recv(1 << 16), b""))
     return json.loads(reply)
 
 
+def _alive(path: Path) -> bool:
+    """Whether a server listens at *path* (a connection is taken, however busy it is)."""
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        s.settimeout(ACK_SECONDS)
+        try:
+            s.connect(str(path))
+        except OSError:
+            return False
+    return True
+
+
 def forward(argv: list[str]) -> int | None:
     """Run the command *argv* on a server for this process's settings, printing its output: its exit
     status, or None where no server answers (the caller runs the command itself)."""
-    if not SUPPORTED or not argv or argv[0] not in SERVED_COMMANDS or os.environ.get("ALGCL_NO_SERVER"):
+    if not SUPPORTED or not argv or argv[0] not in SERVED_COMMANDS:
         return None
-    path = socket_path()
-    if not path.exists() or not _folder_is_private(path.parent):
+    if os.environ.get("ALGCL_NO_SERVER", "0") not in ("", "0"):
         return None
     try:
-        reply = _send(path, {"argv": argv, "cwd": os.getcwd()}, timeout=1.0)
+        path = socket_path()
+        if not path.exists() or not _folder_is_private(path.parent):
+            return None
+        reply = _send(path, {"argv": argv, "cwd": os.getcwd()})
         status, out, err = int(reply["status"]), str(reply["stdout"]), str(reply["stderr"])
     except (OSError, ValueError, KeyError, TypeError):
         return None
+    except KeyboardInterrupt:
+        print("algcl: interrupted; the server finishes the render it was sent", file=sys.stderr)
+        return 130
     sys.stdout.write(out)
     sys.stderr.write(err)
     return status
@@ -121,9 +171,11 @@ def _serve_one(main, request: dict) -> dict:
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
-                status = main(argv)
-            except SystemExit as exc:  # argparse: a malformed command line
-                status = exc.code if isinstance(exc.code, int) else 2
+                # A context of its own: the server's own reporting block (algcl.progress) is not the
+                # command's, whose stage lines then go to the captured stderr.
+                status = contextvars.Context().run(main, argv)
+            except SystemExit as exc:  # argparse: a malformed command line, or --help
+                status = 0 if exc.code is None else exc.code if isinstance(exc.code, int) else 2
             except Exception:  # noqa: BLE001 - a bug: its traceback, as the command's own process shows it
                 import traceback
 
@@ -155,20 +207,28 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
     if not SUPPORTED:
         raise AlgclError("algcl serve needs Unix sockets, which this system lacks")
     folder = _folder()
-    folder.mkdir(mode=0o700, exist_ok=True)
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+    except OSError as exc:
+        raise AlgclError(f"cannot make the server's folder {folder}: {exc.strerror}") from None
     if not _folder_is_private(folder):
-        raise AlgclError(f"{folder} is not this user's own with mode 0700: no server there")
+        raise AlgclError(f"{folder} is not a folder of this user's own with mode 0700: no server there")
     path = socket_path()
+    if len(os.fsencode(path)) > MAX_SOCKET_PATH:
+        raise AlgclError(f"the socket's path {path} is longer than {MAX_SOCKET_PATH} bytes: set TMPDIR or "
+                         "XDG_RUNTIME_DIR to a shorter folder")
     if path.exists():
-        try:
-            _send(path, {"ping": True}, timeout=1.0)
+        if _alive(path):
             raise AlgclError(f"a server for these settings already runs ({path}); "
                              "`algcl serve --stop` ends it")
-        except (OSError, ValueError):
-            path.unlink()  # a server that died without removing it
+        path.unlink()  # a server that died without removing it
     _warm()
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-        s.bind(str(path))
+        try:
+            s.bind(str(path))
+        except OSError as exc:
+            raise AlgclError(f"cannot listen at {path}: {exc.strerror}") from None
+        own = path.stat().st_ino
         try:
             s.listen(16)
             s.settimeout(idle)
@@ -187,33 +247,35 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
             return 0
         finally:
             with contextlib.suppress(OSError):
-                path.unlink()
+                if path.stat().st_ino == own:  # not a later server's
+                    path.unlink()
 
 
 def _answer(main, conn: socket.socket, log) -> bool:
     """Read one request from *conn* and answer it; False for a stop request."""
-    conn.settimeout(5.0)
+    conn.settimeout(ACK_SECONDS)
     data = b""
     try:
-        while len(data) <= MAX_REQUEST_BYTES:
+        while not data.endswith(b"\n") and len(data) <= MAX_REQUEST_BYTES:
             chunk = conn.recv(1 << 16)
             if not chunk:
                 break
             data += chunk
         request = json.loads(data)
+        if not isinstance(request, dict):
+            return True
+        conn.sendall(ACK)  # a client that gave up waiting has closed: this fails, and it is not run
     except (OSError, ValueError):
-        return True
-    if not isinstance(request, dict):
         return True
     if request.get("stop"):
         print("algcl: stopped: the server ends", file=log, flush=True)
         reply = {"status": 0, "stdout": "", "stderr": ""}
-    elif request.get("ping"):
-        reply = {"status": 0, "stdout": "", "stderr": ""}
     else:
         reply = _serve_one(main, request)
-        print(f"algcl: served {' '.join(request.get('argv', []))!r} in {request.get('cwd')}: status "
-              f"{reply['status']}", file=log, flush=True)
+        argv = request.get("argv")
+        command = " ".join(argv) if isinstance(argv, list) and all(isinstance(a, str) for a in argv) else argv
+        print(f"algcl: served {command!r} in {request.get('cwd')!r}: status {reply['status']}", file=log,
+              flush=True)
     with contextlib.suppress(OSError):  # a client that went away (Ctrl-C) takes no answer
         conn.settimeout(None)
         conn.sendall(json.dumps(reply).encode())
@@ -226,7 +288,7 @@ def stop() -> bool:
     if not path.exists():
         return False
     try:
-        _send(path, {"stop": True}, timeout=5.0)
+        _send(path, {"stop": True})
     except (OSError, ValueError):
         with contextlib.suppress(OSError):
             path.unlink()

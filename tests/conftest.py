@@ -40,6 +40,8 @@ os.environ.setdefault("ALGCL_NO_BINARIES", "1")
 # programs. .ci/run's device stage sets ALGCL_LANES=auto, every device's own default, and names every
 # width besides; ALGCL_LANES=auto here does the same for this session.
 os.environ.setdefault("ALGCL_LANES", "preferred")
+# No test's command is sent to an `algcl serve` the machine may run (tests/test_server.py starts its own).
+os.environ["ALGCL_NO_SERVER"] = "1"
 
 WIDTHS = (1, 2, 4, 8, 16)  # every packet width a program may trace (algcl.program.TILES)
 # In the fast subset: the packet width compared with one ray, and the lanes of the certified suite.

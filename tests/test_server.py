@@ -20,7 +20,8 @@ def env(tmp_path):
     """The environment of the test's processes: its own cache and a short temporary folder (a Unix
     socket's path has ~100 characters at most), so the server is the test's own."""
     short = tempfile.mkdtemp(prefix="s", dir="/tmp")
-    yield {**os.environ, "ALGCL_CACHE_DIR": str(tmp_path / "cache"), "TMPDIR": short}
+    environ = {k: v for k, v in os.environ.items() if k not in ("ALGCL_NO_SERVER", "XDG_RUNTIME_DIR")}
+    yield {**environ, "ALGCL_CACHE_DIR": str(tmp_path / "cache"), "TMPDIR": short}
     shutil.rmtree(short, ignore_errors=True)
 
 
@@ -63,7 +64,7 @@ def test_a_served_render_writes_and_says_what_its_own_process_does(server, env, 
     args = ["render", "sphere", "--size", "48x32"]
     served = _algcl([*args, "-o", "served.png"], work, env)
     assert served.returncode == 0, served.stderr
-    assert server.line() == f"algcl: served 'render sphere --size 48x32 -o served.png' in {work}: status 0"
+    assert server.line() == f"algcl: served 'render sphere --size 48x32 -o served.png' in '{work}': status 0"
     own = _algcl([*args, "-o", "own.png"], work, env, ALGCL_NO_SERVER="1")
     assert own.returncode == 0, own.stderr
     import OpenImageIO as oiio
@@ -158,3 +159,44 @@ def test_a_request_the_server_cannot_run_is_answered_not_fatal(tmp_path):
     reply = _serve_one(buggy, {"argv": ["render"], "cwd": str(tmp_path)})
     assert reply["status"] == 1 and reply["stdout"] == "started\n"
     assert "RuntimeError: a bug" in reply["stderr"] and os.getcwd() == home
+
+
+def test_a_stopped_server_or_a_malformed_request_leaves_clients_working(env, tmp_path):
+    """A server that takes no request within ACK_SECONDS (here: stopped by SIGSTOP) leaves the client to
+    run the command itself, and never runs the request it gave up on; a request that is not a command
+    is answered and the server goes on."""
+    import json
+    import socket
+
+    from algcl.server import ACK_SECONDS
+
+    s = Server(env, tmp_path)
+    try:
+        s.proc.send_signal(signal.SIGSTOP)
+        began = time.monotonic()
+        alone = _algcl(["render", "sphere", "--size", "8x8", "-o", "alone.png"], tmp_path, env)
+        assert alone.returncode == 0 and (tmp_path / "alone.png").stat().st_size > 0
+        assert time.monotonic() - began >= ACK_SECONDS
+        s.proc.send_signal(signal.SIGCONT)
+        for request in ({"argv": [1], "cwd": "/"}, {"argv": None}, "not a request"):
+            with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as c:
+                c.connect(s.socket)
+                c.sendall(json.dumps(request).encode() + b"\n")
+                b"".join(iter(lambda c=c: c.recv(1 << 16), b""))
+        served = _algcl(["render", "sphere", "--size", "8x8", "-o", "served.png"], tmp_path, env)
+        assert served.returncode == 0
+        lines = [s.line() for _ in range(3)]
+        assert lines[-1].startswith("algcl: served 'render sphere --size 8x8 -o served.png'"), lines
+        assert not any("alone.png" in line for line in lines)  # the request the client gave up on
+    finally:
+        s.close()
+
+
+def test_a_socket_path_too_long_is_refused_by_the_server_and_passed_over_by_clients(env, tmp_path):
+    deep = tmp_path / ("d" * 60) / ("e" * 60)
+    deep.mkdir(parents=True)
+    long_env = {**env, "TMPDIR": str(deep)}
+    refused = _algcl(["serve"], tmp_path, long_env)
+    assert refused.returncode == 1 and "longer than 100 bytes: set TMPDIR" in refused.stderr
+    done = _algcl(["render", "sphere", "--size", "8x8", "-o", "s.png"], tmp_path, long_env)
+    assert done.returncode == 0
