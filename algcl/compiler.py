@@ -72,7 +72,7 @@ if TYPE_CHECKING:
 __all__ = ["COEFFICIENT_FORMS", "MAX_DEGREE", "MAX_NUMBER_BITS", "MAX_TERMS", "TREE_MARGIN", "TREE_OP_WEIGHT",
            "CompiledSurface", "compile_surface", "operation_count"]
 
-VERSION = "8"  # part of the cache key: bump when the generated code changes
+VERSION = "9"  # part of the cache key: bump when the generated code changes
 COEFFICIENT_FORMS = ("auto", "expanded", "tree")
 # The cost model of "auto": the tree form is chosen when TREE_OP_WEIGHT x its operations are fewer
 # than the expanded form's after CSE. The weight is the cost of a tree operation against an expanded
@@ -405,6 +405,9 @@ def _compile(source: SurfaceSource, facts: Facts, coefficients: str) -> Compiled
                 form, how = "tree", ("P's own expression tree on polynomials in t (vN_k: coefficient k "
                                      "of the subexpression vN)")
                 coeff_code, cb, ca = tree_code, tree.unshared, tree.operations
+                tree_grad, tb, ta = _tree_gradient(source, facts, names.n, constant, reciprocals, tree_scale)
+                if ta < ga:  # the tree's forward derivative, where it costs less than the expanded one
+                    grad_code, gb, ga = tree_grad, tb, ta
         forms.append(form)
         for part, before, after in (("coefficients", cb, ca), ("expanded", eb, ea), ("gradient", gb, ga)):
             counts[part]["before"] += before
@@ -861,6 +864,27 @@ def _tree_work(root: Node, facts: Facts, degree: int) -> int:
             work += (a + 1) * (b + 1)
             degrees[id(node)] = min(a + b, degree)
     return work
+
+
+def _tree_gradient(source: SurfaceSource, facts: Facts, n: int, constant, reciprocals,
+                   scale) -> tuple[str, int, int]:
+    """C for g = scale x grad P at x from P's own tree: the tree form (`TreeCode`) at degree 1 along
+    each axis, P(x + t e_i) = P(x) + t dP/dx_i + ..., whose values at t^0 are the same in every pass and
+    named once. Returns the code and its operation counts before and after sharing."""
+    import sympy
+
+    from .tree_code import TreeCode
+
+    tree = TreeCode(source, facts, 1, {}, constant, reciprocals)
+    slopes = []
+    for i in range(n):
+        tree.coordinates = {x: [sympy.Symbol(f"x{j}"), sympy.Integer(int(i == j))]
+                            for j, x in enumerate(source.variables)}
+        value = tree.value(source.equation) + [sympy.Integer(0)] * 2
+        slopes.append(scale * value[1])
+    count = operation_count(slopes)
+    lines = [f"    g[{i}] = {tree.printer.doprint(s)};" for i, s in enumerate(slopes)]
+    return "\n".join(tree.lines + lines), tree.unshared + count, tree.operations + count
 
 
 def _factor_functions(k: int, deg: int, multiplicity: int, how: str, prologue: str, n: int, coeff_code: str,

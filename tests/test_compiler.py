@@ -272,3 +272,28 @@ def test_the_code_is_written_on_the_lane_types(text, form):
                 f"realW *a)") in code
         assert f"void part{k}_gradient(const realW *x, __global const real *prm, realW *g)" in code
     assert "const realW o0 = o[0], d0 = d[0];" in code and "const realW x0 = x[0];" in code
+
+
+@pytest.mark.parametrize("name", ["barth-sextic", "endrass-octic"])
+def test_the_tree_forms_gradient_is_the_exact_gradient_within_rounding(name):
+    """Where the coefficients take the tree form, the gradient is the tree's forward derivative
+    (`_tree_gradient`), cheaper than the expanded one's and, at random points of the clip region, the
+    exact gradient of the factor the kernel solves to within a few roundings of P's terms' size."""
+    import algcl
+
+    scene = algcl.load(name)
+    assert scene.surface.coefficient_forms == ["tree"]
+    assert scene.surface.counts["gradient"]["after"] < scene.surface.counts["expanded"]["after"] / 10
+    points = np.random.default_rng(7).uniform(-1.5, 1.5, (300, 3))
+    got = scene.gradient(points)
+    exact, size = np.zeros_like(got), np.zeros(len(points))
+    for exps, c in scene.surface.exact_polynomial().items():
+        e = np.array(exps)
+        size += abs(float(c)) * np.prod(np.abs(points) ** e, axis=1)
+        for i in range(3):
+            if e[i]:
+                lower = e - np.eye(3, dtype=int)[i]
+                exact[:, i] += float(c) * e[i] * np.prod(points ** lower, axis=1)
+    big = np.abs(exact) > 1e-3 * size[:, None]
+    scale = np.median(got[big] / exact[big])  # the kernel's factor is P over its rational content
+    assert np.all(np.abs(got - scale * exact) <= 64 * 2.0**-52 * abs(scale) * size[:, None])
