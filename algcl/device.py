@@ -41,7 +41,7 @@ _defaults_remembered: set[str] = set()  # the defaults `_remember_default` recor
 # loader directly.
 # The variables the CPU implementations read for their thread count, each when its platform is first
 # loaded: PoCL 3.x, PoCL 4 and later, and Intel's CPU runtime (either of its two limits its oneTBB
-# workers: a 2-core render's CPU time over its wall time goes from 1.9 to 1.0 with either set to 1).
+# workers; tests/test_sweep.py checks a worker's CPU time over its wall time).
 THREAD_VARIABLES = ("POCL_MAX_PTHREAD_COUNT", "POCL_CPU_MAX_CU_COUNT", "CL_CONFIG_CPU_TBB_NUM_WORKERS",
                     "DPCPP_CPU_NUM_CUS")
 BUNDLED_ICDS = {"lib/libintelocl.so": "Intel(R) OpenCL"}

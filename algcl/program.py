@@ -88,23 +88,20 @@ PLATFORMS = {
     "pocl": Platform(defines=(("ELEMENTWISE_BUILTINS", 1),),
                      environment=(("POCL_FORCE_PARALLEL_OUTER_LOOP", 0),)),
     # Intel's CPU runtime prefers a vector width of 1 (it vectorises across work-items itself), but
-    # the packets' lane-synchronous loops run faster as its explicit vectors: on AMD Zen 5 (AVX-512:
-    # native widths 8 doubles, 16 floats) 16 rays a work-item took 0.35-0.59 of one ray's frame time
-    # in double and 0.25-0.67 in float, 8 rays 0.40-0.78 and 0.60-1.37 (7 surfaces, sphere to
-    # Chmutov-16, 1024x1024, 5 alternating rounds, 2026-12-25, docs/performance.md). Twice the native
-    # width, at most 16: 16 either way there, 8 doubles and 16 floats on AVX2 (not measured).
+    # the packets' lane-synchronous loops run faster as its explicit vectors: twice the native width,
+    # at most 16 (16 doubles or floats on AVX-512, 8 doubles and 16 floats on AVX2). The widths side
+    # by side: docs/performance.md, "Lanes on Intel's CPU runtime".
     "intel": Platform(native_lanes=2),
     "nvidia": Platform(),
     "other": Platform(),
     "c++": Platform(),  # the host's C++ compiler: algcl.opcount counts a solver's operations
 }
 # Solvers whose programs compute the surface's coefficients with every operation rounded as written,
-# whatever *contract* allows elsewhere. Yuksel's derivative chain at degree 16 takes a later root or
-# none on 10 of tests/test_certified.py's 300 Chmutov-16 rays when Intel's CPU runtime fuses the
-# coefficient code's multiply-adds, though those coefficients are within 4e-16 of their size of the
-# exact ones either way (2026-12-25): the chain is that sensitive to their last bits. With the
-# coefficient code alone unfused all 300 pass there, as with none of the program fused; unfused, the
-# coefficients are the same on every implementation. Why the chain is this sensitive is not known.
+# whatever *contract* allows elsewhere, so that the coefficients are the same on every implementation.
+# Yuksel's derivative chain at degree 16 depends on their last bits: with Intel's CPU runtime fusing
+# the coefficient code it takes a later root or none on some of tests/test_certified.py's Chmutov-16
+# rays, though fused and unfused coefficients are equally close to the exact ones (docs/devices.md,
+# "Portable kernels"; why the chain is that sensitive is not known).
 UNFUSED_COEFFICIENTS = ("yuksel",)
 # Float programs: unsuffixed constants are float, so that no double arithmetic creeps in.
 PRECISION_OPTIONS = {"float": ("-cl-single-precision-constant",), "double": ()}

@@ -19,8 +19,9 @@ client only: the server finishes the render it was sent. What the server cannot 
 upgraded numpy, pyopencl or OpenCL implementation) needs ``algcl serve --stop`` and a new server;
 algcl's own files and the OpenCL loader's folder are watched (`WATCHED`).
 
-The socket lives in a folder of the user's own under the temporary folder, mode 0700, which the
-client and the server refuse where another user owns it or others may enter it. The server ends
+The socket lives in a folder of the user's own under $XDG_RUNTIME_DIR, else $TMPDIR or /tmp, mode
+0700, which the client and the server refuse where it is a link, another user owns it or others may
+enter it. The server ends
 after ``--idle`` seconds without a request (10 minutes by default), with ``algcl serve --stop``,
 or on Ctrl-C; it removes its socket as it goes.
 
@@ -38,7 +39,6 @@ import json
 import os
 import socket
 import sys
-import tempfile
 from pathlib import Path
 
 from .version import __version__
@@ -60,15 +60,13 @@ IDLE_SECONDS = 600.0
 # Unix sockets and user ids: where either is missing (Windows), every command runs in its own process.
 SUPPORTED = hasattr(socket, "AF_UNIX") and hasattr(os, "getuid")
 MAX_REQUEST_BYTES = 1 << 20
-
-
 MAX_SOCKET_PATH = 100  # bytes: Unix sockets' paths end at 104-108 bytes, by system
 
 
 def _folder() -> Path:
     """The user's folder of sockets (`serve` makes it, mode 0700): under $XDG_RUNTIME_DIR where set,
     else under $TMPDIR or /tmp (not `tempfile.gettempdir`, which writes a file to choose)."""
-    root = os.environ.get("XDG_RUNTIME_DIR") or os.environ.get("TMPDIR") or tempfile.tempdir or "/tmp"
+    root = os.environ.get("XDG_RUNTIME_DIR") or os.environ.get("TMPDIR") or "/tmp"
     return Path(root) / f"algcl-{os.getuid()}"
 
 

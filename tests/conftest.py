@@ -35,10 +35,10 @@ import pytest
 # keep and load binaries, as a render does by default. ALGCL_NO_BINARIES=0 keeps them here too.
 os.environ.setdefault("ALGCL_NO_BINARIES", "1")
 # Renders that name no width trace the device's preferred vector width (algcl.program.lanes_for's
-# ALGCL_LANES): Intel's CPU runtime builds its default of 16 rays a work-item ~4x slower than one ray
-# (a sphere's program: 19 s against 2.7 s cold, the cores busy), and the session builds hundreds of
-# programs. .ci/run's device stage sets ALGCL_LANES=auto, every device's own default, and names every
-# width besides; ALGCL_LANES=auto here does the same for this session.
+# ALGCL_LANES): Intel's CPU runtime builds its default of 16 rays a work-item several times slower
+# than one ray (docs/performance.md, "Lanes on Intel's CPU runtime"), and the session builds hundreds
+# of programs. .ci/run's device stage sets ALGCL_LANES=auto, every device's own default, and names
+# every width besides; ALGCL_LANES=auto here does the same for this session.
 os.environ.setdefault("ALGCL_LANES", "preferred")
 # No test's command is sent to an `algcl serve` the machine may run (tests/test_server.py starts its own).
 os.environ["ALGCL_NO_SERVER"] = "1"

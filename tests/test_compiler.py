@@ -274,26 +274,33 @@ def test_the_code_is_written_on_the_lane_types(text, form):
     assert "const realW o0 = o[0], d0 = d[0];" in code and "const realW x0 = x[0];" in code
 
 
-@pytest.mark.parametrize("name", ["barth-sextic", "endrass-octic"])
+@pytest.mark.parametrize("name", ["barth-sextic", "endrass-octic", "togliatti", "torus", "kummer-family",
+                                  "kummer-4d"])
 def test_the_tree_forms_gradient_is_the_exact_gradient_within_rounding(name):
-    """Where the coefficients take the tree form, the gradient is the tree's forward derivative
-    (`_tree_gradient`), cheaper than the expanded one's and, at random points of the clip region, the
-    exact gradient of the factor the kernel solves to within a few roundings of P's terms' size."""
-    import algcl
-
+    """Where the coefficients take the tree form (every shipped surface that does: degrees 4 to 8, a
+    parameter, four coordinates), the gradient is the tree's forward derivative (`_tree_gradient`),
+    cheaper than the expanded one's and, at random points near the origin, in the clip region and far
+    out, the exact gradient of the factor the kernel solves to 1e-11 of its length: the normal's
+    direction to 1e-11. Measured: at most 4.5e-13 (Kummer's surfaces within 1e-3 of the origin, where
+    the tree's O(1) parts cancel to the gradient's O(x); the expanded form's 6.4e-16), 3e-15 elsewhere."""
     scene = algcl.load(name)
     assert scene.surface.coefficient_forms == ["tree"]
-    assert scene.surface.counts["gradient"]["after"] < scene.surface.counts["expanded"]["after"] / 10
-    points = np.random.default_rng(7).uniform(-1.5, 1.5, (300, 3))
+    assert scene.surface.counts["gradient"]["after"] < scene.surface.counts["expanded"]["after"] / 2
+    n = scene.surface.dimension
+    rng = np.random.default_rng(7)
+    points = np.concatenate([rng.uniform(-r, r, (100, n)) for r in (1e-3, 1.5, 1e3)])
     got = scene.gradient(points)
-    exact, size = np.zeros_like(got), np.zeros(len(points))
-    for exps, c in scene.surface.exact_polynomial().items():
+    exact, size = np.zeros_like(got), np.zeros_like(got)  # dP/dx_i, and the size of its terms
+    for exps, c in scene.surface.exact_polynomial(list(scene.params.values())).items():
         e = np.array(exps)
-        size += abs(float(c)) * np.prod(np.abs(points) ** e, axis=1)
-        for i in range(3):
+        for i in range(n):
             if e[i]:
-                lower = e - np.eye(3, dtype=int)[i]
-                exact[:, i] += float(c) * e[i] * np.prod(points ** lower, axis=1)
-    big = np.abs(exact) > 1e-3 * size[:, None]
+                term = float(c) * e[i] * np.prod(points ** (e - np.eye(n, dtype=int)[i]), axis=1)
+                exact[:, i] += term
+                size[:, i] += np.abs(term)
+    big = np.abs(exact) > 1e-3 * size
     scale = np.median(got[big] / exact[big])  # the kernel's factor is P over its rational content
-    assert np.all(np.abs(got - scale * exact) <= 64 * 2.0**-52 * abs(scale) * size[:, None])
+    expanded = algcl.load(name, coefficients="expanded").gradient(points)  # the same factor's, expanded
+    assert scale == pytest.approx(np.median(expanded[big] / exact[big]), rel=1e-12)
+    error = np.linalg.norm(got - scale * exact, axis=1)
+    assert np.all(error <= 1e-11 * abs(scale) * np.linalg.norm(exact, axis=1))
