@@ -115,7 +115,9 @@ def newton(a: list[float], lo: float, hi: float, flo: float, fhi: float) -> tupl
         else:
             hi = s
         step = s - fs / dp if dp != 0 else math.nan
-        following = step if lo < step < hi else 0.5 * (lo + hi)
+        inside = lo < step < hi
+        settled = not inside and abs(step - s) <= 0.5 * TOLERANCE  # s, a bracket's end, is the root
+        following = step if inside else s if settled else 0.5 * (lo + hi)
         done = abs(following - s) <= 0.5 * TOLERANCE
         s = following
         if done:

@@ -89,8 +89,9 @@ realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW 
 
 /* The root of p in (lo, hi), given p(lo) = flo and p(hi) = fhi of opposite signs, to within tol:
  * Newton's method from the secant's point, kept inside the bracket that each value of p narrows (a
- * step that would leave it, or a flat p, bisects instead). Stops where a step moves s by tol / 2
- * or less, or the bracket is tol wide (then at its middle). In the lanes of `todo`. */
+ * step that would leave it by more than tol / 2, or a flat p, bisects instead). Stops where a step
+ * moves s by tol / 2 or less, or the bracket is tol wide (then at its middle). In the lanes of
+ * `todo`. */
 realW newton_root_lanes(const realW *a, int degree, realW lo, realW hi, realW flo, realW fhi, realW tol,
                         maskW todo)
 {
@@ -108,7 +109,11 @@ realW newton_root_lanes(const realW *a, int degree, realW lo, realW hi, realW fl
         hi = SELECT(hi, s, right);
         const realW newton = s - fs / dp, middle = (real)0.5 * (lo + hi);
         const maskW inside = newton > lo && newton < hi; /* false for NaN */
-        const realW next = SELECT(middle, newton, inside);
+        /* A step of tol / 2 or less that leaves the bracket: s, now one of its ends, is the root to
+         * the tolerance (the step is rounding's), so it stays; the bracket's middle would be tens
+         * of halvings away from it. */
+        const maskW settled = !inside && fabs(newton - s) <= (real)0.5 * tol;
+        const realW next = SELECT(SELECT(middle, s, settled), newton, inside);
         const maskW small = fabs(next - s) <= (real)0.5 * tol;
         s = SELECT(s, next, running);
         bracket_only = bracket_only || (running && hi - lo <= tol);
