@@ -15,9 +15,12 @@ Each round runs, for each surface, taking turns:
   (`algcl.program.build`), once from algcl's binary cache (hit) and, in a second child, with the
   binary cache emptied (miss: the source build, from PoCL's own cache); the first ``Scene.render``
   at the size (the kernel's first launch) and a second one; and ``Image.save`` as PNG;
-* the whole ``algcl render`` process, with the binary cache (hit) and without (miss); with
+* the whole ``algcl render`` process, with the binary cache (hit) and without (miss), and with the
+  hit writing a binary PPM instead of the PNG (surf's own output format: no compression); with
   --baseline, the same command run by the algcl of another checkout (``python -m algcl.cli`` in
   that folder) on the same caches, and by this checkout's the same way (``python -m``);
+* the stack's floor: a process that only imports numpy, pyopencl and OpenImageIO and lists the
+  OpenCL platforms (`FLOOR`), the least any process on the libraries the design fixes takes;
 * with surf installed (Debian's ``surf-alggeo-nox``): surf's whole process on the same surface,
   size and view, as benchmarks/peers.py draws it (its default root finder; threads = the cores).
 
@@ -84,8 +87,12 @@ print(json.dumps({"t": t, "counts": build_counts(), "sympy": "sympy" in sys.modu
 STAGES = ["python start", "import algcl", "pyopencl + device", "load surface", "build (binary cache hit)",
           "build (miss: source)", "first frame", "first frame, kernel", "later frame", "later frame, kernel",
           "write PNG", "stages in all (child)", "algcl render process (hit)", "algcl render process (miss)",
-          "python -m algcl.cli process (hit)", "baseline process",
-          "surf process", "algcl render (hit) / surf"]
+          "algcl render process (hit), PPM", "python -m algcl.cli process (hit)", "baseline process",
+          "stack floor process", "surf process", "algcl render (hit) / surf", "algcl render PPM / surf",
+          "stack floor / surf"]
+# The least any process on algcl's stack takes: Python, the three libraries the design fixes
+# (numpy, pyopencl, OpenImageIO) imported and the OpenCL platforms listed, nothing rendered.
+FLOOR = "import numpy, pyopencl, OpenImageIO; pyopencl.get_platforms()"
 
 
 def _environment(**extra: str) -> dict[str, str]:
@@ -175,6 +182,7 @@ def main() -> None:
             out = os.path.join(work, f"{name}.png")
             child = [sys.executable, "-c", CHILD, name, str(args.size), out]
             render = [cli, "render", name, "--size", size, "-o", out, "--quiet"]
+            ppm = [*render[:6], out[:-4] + ".ppm", "--quiet"]
             _wall(child, work)  # untimed: every cache warm, the miss folder's surface and probe too
             _wall(child, work, miss_env)
             surf = None if args.no_surf else _surf_tool(name, args.size, work, args.threads)
@@ -196,6 +204,8 @@ def main() -> None:
                 times["algcl render process (hit)"].append(_wall(render, work)[0])
                 _clear_binaries(miss_cache)
                 times["algcl render process (miss)"].append(_wall(render, work, miss_env)[0])
+                times["algcl render process (hit), PPM"].append(_wall(ppm, work)[0])
+                times["stack floor process"].append(_wall([sys.executable, "-c", FLOOR], work)[0])
                 if args.baseline:
                     module = [sys.executable, "-m", "algcl.cli", *render[1:]]
                     times["baseline process"].append(_wall(module, args.baseline)[0])
@@ -204,8 +214,10 @@ def main() -> None:
                     times["surf process"].append(surf())
             medians = {s: statistics.median(v) for s, v in times.items() if v}
             if "surf process" in medians:
-                medians["algcl render (hit) / surf"] = (medians["algcl render process (hit)"]
-                                                        / medians["surf process"])
+                for ratio, stage in (("algcl render (hit) / surf", "algcl render process (hit)"),
+                                     ("algcl render PPM / surf", "algcl render process (hit), PPM"),
+                                     ("stack floor / surf", "stack floor process")):
+                    medians[ratio] = medians[stage] / medians["surf process"]
             for stage in [s for s in STAGES if s in medians] + [s for s in medians if s not in STAGES]:
                 v = times.get(stage) or []
                 row = {"surface": name, "stage": stage, "median_s": round(medians[stage], 4)}
