@@ -43,9 +43,21 @@ realW polish_root_lanes(const realW *a, int degree, realW s)
     return s;
 }
 
-/* Sign changes along c[0..n] per lane, zeros skipped: Descartes' rule bounds the roots by this count. */
+/* Sign changes along c[0..n] per lane, zeros skipped: Descartes' rule bounds the roots by this count.
+ * Where no lane has a zero coefficient (all but a measure-zero set of rays), the count is that of
+ * neighbours of opposite signs; a zero in any lane sends the packet through the count that skips
+ * zeros. Both give every lane the same count. */
 intW sign_variations_lanes(const realW *c, int n)
 {
+    maskW zero = c[0] == 0, below = c[0] < 0;
+    intW changes = 0;
+    for (int k = 1; k <= n; ++k) {
+        const maskW negative = c[k] < 0;
+        zero = zero || c[k] == 0;
+        changes = SELECT(changes, changes + 1, negative != below);
+        below = negative;
+    }
+    if (!ANY(zero)) return changes;
     intW count = 0;
     realW last = 0;
     for (int k = 0; k <= n; ++k) {
