@@ -258,3 +258,65 @@ def test_work_items_whose_searches_end_first_leave_the_others_be(solver, device,
         d = [first[1]] * (k // 2) + [then[1]] * (k - k // 2)
         t = scene.intersect(o, d, solver=solver, lanes=packet_width, device=device)
         np.testing.assert_allclose(t, [want[0]] * (k // 2) + [want[1]] * (k - k // 2), rtol=1e-12)
+
+
+def _variations(rows: np.ndarray, precision: str, lanes: int, device=None) -> np.ndarray:
+    """sign_variations_lanes (kernels/polynomial.cl) of each row on *device*, *lanes* rows a
+    work-item (the rows a whole number of packets)."""
+    import pyopencl as cl
+
+    from algcl.device import context_for
+
+    n = rows.shape[1] - 1
+    entry = f"""
+__kernel void variations(__global const real *c, __global real *out)
+{{
+    const size_t i = get_global_id(0) * LANES;
+    realW v[{n + 1}];
+    for (int k = 0; k <= {n}; ++k) v[k] = load_lanes(c + k, i, {n + 1});
+    store_lanes(out, i, 1, TO_REALW(sign_variations_lanes(v, {n})));
+}}
+"""
+    context = context_for(device)
+    program = build(context, Program(precision, lanes, solver=None, platform=platform_of(context),
+                                     entry=entry))
+    queue = cl.CommandQueue(context)
+    dtype = np.float64 if precision == "double" else np.float32
+    rows = np.ascontiguousarray(rows, dtype)
+    src = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=rows)
+    out = np.empty(len(rows), dtype)
+    dst = cl.Buffer(context, cl.mem_flags.WRITE_ONLY, out.nbytes)
+    cl.Kernel(program, "variations")(queue, (len(rows) // lanes,), None, src, dst)
+    cl.enqueue_copy(queue, out, dst)
+    queue.finish()
+    return out
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_sign_variations_skip_zeros_in_every_packet(request, device, packet_width, precision):
+    """Descartes' count on coefficients with and without zeros (+0 and -0), in packets whose lanes
+    all lack zeros, all have them, or are mixed (a zero in one lane takes the packet through the
+    count that skips zeros, kernels/polynomial.cl): every lane gets the sign changes of its own
+    nonzero coefficients, whatever its neighbours hold; one value a work-item too."""
+    if precision == "double":
+        request.getfixturevalue("needs_double")
+    rng = np.random.default_rng(7)
+    values = np.array([-3.0, -1e-30, 1e-30, 2.5, 1e30, -1e30])
+    packets = []
+    for kind in ("none", "all", "mixed", "one lane") * 40:
+        rows = rng.choice(values, size=(packet_width, 9))
+        zeros = rng.random((packet_width, 9)) < 0.3
+        if kind == "none":
+            zeros[:] = False
+        elif kind == "one lane":
+            zeros[:] = False
+            zeros[rng.integers(packet_width), rng.integers(9)] = True
+        elif kind == "all":
+            zeros[:, rng.integers(9)] = True
+        rows[zeros] = rng.choice([0.0, -0.0], size=int(zeros.sum()))
+        packets.append(rows)
+    rows = np.concatenate(packets + [np.zeros((packet_width, 9)), np.full((packet_width, 9), -1.0)])
+    want = [sum(1 for x, y in zip(nz, nz[1:]) if (x < 0) != (y < 0)) for nz in ([x for x in r if x != 0]
+                                                                              for r in rows)]
+    for lanes in (1, packet_width):
+        np.testing.assert_array_equal(_variations(rows, precision, lanes, device), want)
