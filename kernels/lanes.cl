@@ -81,13 +81,19 @@ typedef union { ulongW whole; ulong lane[LANES]; } ulongW_lanes;
 #define SET_LANE_LONG(v, i, x) ((v) = SELECT((v), (longW)(x), LONG_MASK(LANE_INDEX == (i))))
 #define SET_LANE_ULONG(v, i, x) ((v) = SELECT((v), (ulongW)(x), LONG_MASK(LANE_INDEX == (i))))
 /* Not select(), any() and all(), which PoCL makes library calls: the conditional operator on
- * vectors is one blend, OR-ing halves a few instructions. */
+ * vectors is one blend, OR-ing halves a few instructions. Where the implementation inlines any()
+ * (ANY_BUILTIN, a switch of algcl/program.py's PLATFORMS table: Intel's CPU runtime), ANY is any():
+ * a test of the masks' sign bits. */
 #define SELECT(a, b, m) ((m) ? (b) : (a))
+#if ANY_BUILTIN
+#define ANY(m) any(m)
+#else
 #define ANY_2(m) (((m).s0 | (m).s1) != 0)
 #define ANY_4(m) ANY_2((m).lo | (m).hi)
 #define ANY_8(m) ANY_4((m).lo | (m).hi)
 #define ANY_16(m) ANY_8((m).lo | (m).hi)
 #define ANY(m) VECTOR(ANY_, LANES)(m)
+#endif
 #if LANES == 2
 #define LANE_INDEX ((intW)(0, 1))
 #elif LANES == 4
