@@ -90,8 +90,8 @@ PLATFORMS = {
     # Intel's CPU runtime prefers a vector width of 1 (it vectorises across work-items itself), but
     # the packets' lane-synchronous loops run faster as its explicit vectors: twice the native width,
     # at most 16 (16 doubles or floats on AVX-512, 8 doubles and 16 floats on AVX2). The widths side
-    # by side: docs/performance.md, "Lanes on Intel's CPU runtime". It inlines any(), which then
-    # tests a packet's masks (ANY_BUILTIN, kernels/lanes.cl).
+    # by side: docs/performance.md, "Lanes on Intel's CPU runtime". Intel's compilers inline any(),
+    # which then tests a packet's masks (ANY_BUILTIN, kernels/lanes.cl).
     "intel": Platform(native_lanes=2, defines=(("ANY_BUILTIN", 1),)),
     "nvidia": Platform(),
     "other": Platform(),

@@ -182,7 +182,7 @@ def main() -> None:
             out = os.path.join(work, f"{name}.png")
             child = [sys.executable, "-c", CHILD, name, str(args.size), out]
             render = [cli, "render", name, "--size", size, "-o", out, "--quiet"]
-            ppm = [*render[:6], out[:-4] + ".ppm", "--quiet"]
+            ppm = [cli, "render", name, "--size", size, "-o", out[:-4] + ".ppm", "--quiet"]
             _wall(child, work)  # untimed: every cache warm, the miss folder's surface and probe too
             _wall(child, work, miss_env)
             surf = None if args.no_surf else _surf_tool(name, args.size, work, args.threads)

@@ -110,13 +110,17 @@ def newton(a: list[float], lo: float, hi: float, flo: float, fhi: float) -> tupl
         fs, dp = horner(a, s), horner(da, s)
         if fs == 0:
             break
-        if (fs < 0) == (flo < 0):
+        went_left = (fs < 0) == (flo < 0)
+        if went_left:
             lo, flo = s, fs
         else:
             hi = s
         step = s - fs / dp if dp != 0 else math.nan
         inside = lo < step < hi
-        settled = not inside and abs(step - s) <= 0.5 * TOLERANCE  # s, a bracket's end, is the root
+        settled = False
+        if not inside and abs(step - s) <= 0.5 * TOLERANCE:  # out of the bracket from its end s:
+            probe = horner(a, s + TOLERANCE if went_left else s - TOLERANCE)  # a sign change within tol?
+            settled = probe == 0 or (probe < 0) != (fs < 0)
         following = step if inside else s if settled else 0.5 * (lo + hi)
         done = abs(following - s) <= 0.5 * TOLERANCE
         s = following

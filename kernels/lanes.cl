@@ -82,8 +82,9 @@ typedef union { ulongW whole; ulong lane[LANES]; } ulongW_lanes;
 #define SET_LANE_ULONG(v, i, x) ((v) = SELECT((v), (ulongW)(x), LONG_MASK(LANE_INDEX == (i))))
 /* Not select(), any() and all(), which PoCL makes library calls: the conditional operator on
  * vectors is one blend, OR-ing halves a few instructions. Where the implementation inlines any()
- * (ANY_BUILTIN, a switch of algcl/program.py's PLATFORMS table: Intel's CPU runtime), ANY is any():
- * a test of the masks' sign bits. */
+ * (ANY_BUILTIN, a switch of algcl/program.py's PLATFORMS table: Intel's runtimes), ANY is any(): a
+ * test of the lanes' sign bits. ANY's argument is a mask, every lane -1 or 0 (a comparison, or
+ * masks joined by &&, || and !), on which the two forms agree. */
 #define SELECT(a, b, m) ((m) ? (b) : (a))
 #if ANY_BUILTIN
 #define ANY(m) any(m)

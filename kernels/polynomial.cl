@@ -44,9 +44,9 @@ realW polish_root_lanes(const realW *a, int degree, realW s)
 }
 
 /* Sign changes along c[0..n] per lane, zeros skipped: Descartes' rule bounds the roots by this count.
- * Where no lane has a zero coefficient (all but a measure-zero set of rays), the count is that of
- * neighbours of opposite signs; a zero in any lane sends the packet through the count that skips
- * zeros. Both give every lane the same count. */
+ * Where no lane has a zero coefficient (the usual case), the count is that of neighbours of
+ * opposite signs; a zero in any lane sends the packet through the count that skips zeros. Both give
+ * every lane the same count. */
 intW sign_variations_lanes(const realW *c, int n)
 {
     maskW zero = c[0] == 0, below = c[0] < 0;
@@ -101,7 +101,8 @@ realW illinois_root_lanes(const realW *a, int degree, realW lo, realW hi, realW 
 
 /* The root of p in (lo, hi), given p(lo) = flo and p(hi) = fhi of opposite signs, to within tol:
  * Newton's method from the secant's point, kept inside the bracket that each value of p narrows (a
- * step that would leave it by more than tol / 2, or a flat p, bisects instead). Stops where a step
+ * step that would leave it, or a flat p, bisects instead, except a step of tol / 2 or less from a
+ * point that p's sign tol inside the bracket shows to be within tol of the root). Stops where a step
  * moves s by tol / 2 or less, or the bracket is tol wide (then at its middle). In the lanes of
  * `todo`. */
 realW newton_root_lanes(const realW *a, int degree, realW lo, realW hi, realW flo, realW fhi, realW tol,
@@ -121,10 +122,17 @@ realW newton_root_lanes(const realW *a, int degree, realW lo, realW hi, realW fl
         hi = SELECT(hi, s, right);
         const realW newton = s - fs / dp, middle = (real)0.5 * (lo + hi);
         const maskW inside = newton > lo && newton < hi; /* false for NaN */
-        /* A step of tol / 2 or less that leaves the bracket: s, now one of its ends, is the root to
-         * the tolerance (the step is rounding's), so it stays; the bracket's middle would be tens
-         * of halvings away from it. */
-        const maskW settled = !inside && fabs(newton - s) <= (real)0.5 * tol;
+        /* A step of tol / 2 or less that leaves the bracket from s, now one of its ends: where p
+         * changes sign (or vanishes) between s and the point tol inside the bracket from it, the
+         * root is within tol of s, which stays; the bracket's middle would be tens of halvings away.
+         * Where it does not, the step points at a root outside the bracket, and the middle is
+         * taken. */
+        const maskW outward = running && !inside && fabs(newton - s) <= (real)0.5 * tol;
+        maskW settled = MASK_FALSE;
+        if (ANY(outward)) {
+            const realW probe = horner_lanes(a, degree, SELECT(s - tol, s + tol, left));
+            settled = outward && (probe == 0 || (probe < 0) != (fs < 0));
+        }
         const realW next = SELECT(SELECT(middle, s, settled), newton, inside);
         const maskW small = fabs(next - s) <= (real)0.5 * tol;
         s = SELECT(s, next, running);

@@ -713,6 +713,29 @@ __kernel void solve(__global const double *coefficients, double tol, __global do
     return out
 
 
+@pytest.mark.usefixtures("needs_double")
+@pytest.mark.parametrize("solver", ["bernstein", "descartes", "sturm"])
+def test_a_root_just_past_an_isolating_interval_is_not_taken(solver, device):
+    """A root r inside an isolating interval whose end e (1, or 1/2 after a bisection) has another
+    root a hair past it, e + delta with delta from 1e-15 to 1e-12: the refinement, drawn towards the
+    outer root, reports r (Newton's step of tol / 2 or less out of the bracket keeps its point only
+    where p is zero within rounding there; here p is not, so the search goes on inside)."""
+    cases = []
+    for r in (0.1, 0.3, 0.45):
+        for end in (1.0, 0.5):
+            for delta in (1e-15, 5e-14, 2e-13, 4e-13, 1e-12):
+                for rest in ([2.0, 3.0], None):
+                    roots = [r, end + delta] + (rest or [])
+                    p = np.polynomial.polynomial.polyfromroots(roots)
+                    if rest is None:  # a complex pair instead: (x - r)(x - e - delta)(x^2 + 1)
+                        p = np.polynomial.polynomial.polymul(p, [1.0, 0.0, 1.0])
+                    cases.append((r, p))
+    rows = np.array([p for _, p in cases])
+    got = _first_roots(solver, rows, device=device)
+    bad = [(r, g) for (r, _), g in zip(cases, got) if not abs(g - r) <= 1e-11]
+    assert not bad, bad
+
+
 @pytest.mark.slow
 @pytest.mark.usefixtures("needs_double")
 @pytest.mark.parametrize("solver", [s for s in SOLVERS if SOLVERS[s] >= 6])

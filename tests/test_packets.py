@@ -260,9 +260,10 @@ def test_work_items_whose_searches_end_first_leave_the_others_be(solver, device,
         np.testing.assert_allclose(t, [want[0]] * (k // 2) + [want[1]] * (k - k // 2), rtol=1e-12)
 
 
-def _variations(rows: np.ndarray, precision: str, lanes: int, device=None) -> np.ndarray:
+def _variations(rows: np.ndarray, precision: str, lanes: int, device=None, platform=None) -> np.ndarray:
     """sign_variations_lanes (kernels/polynomial.cl) of each row on *device*, *lanes* rows a
-    work-item (the rows a whole number of packets)."""
+    work-item (the rows a whole number of packets), built as for *platform* (a `PLATFORMS` key;
+    None: the device's own)."""
     import pyopencl as cl
 
     from algcl.device import context_for
@@ -278,7 +279,7 @@ __kernel void variations(__global const real *c, __global real *out)
 }}
 """
     context = context_for(device)
-    program = build(context, Program(precision, lanes, solver=None, platform=platform_of(context),
+    program = build(context, Program(precision, lanes, solver=None, platform=platform or platform_of(context),
                                      entry=entry))
     queue = cl.CommandQueue(context)
     dtype = np.float64 if precision == "double" else np.float32
@@ -297,7 +298,8 @@ def test_sign_variations_skip_zeros_in_every_packet(request, device, packet_widt
     """Descartes' count on coefficients with and without zeros (+0 and -0), in packets whose lanes
     all lack zeros, all have them, or are mixed (a zero in one lane takes the packet through the
     count that skips zeros, kernels/polynomial.cl): every lane gets the sign changes of its own
-    nonzero coefficients, whatever its neighbours hold; one value a work-item too."""
+    nonzero coefficients, whatever its neighbours hold; one value a work-item too, and with ANY as
+    any()."""
     if precision == "double":
         request.getfixturevalue("needs_double")
     rng = np.random.default_rng(7)
@@ -320,3 +322,5 @@ def test_sign_variations_skip_zeros_in_every_packet(request, device, packet_widt
                                                                               for r in rows)]
     for lanes in (1, packet_width):
         np.testing.assert_array_equal(_variations(rows, precision, lanes, device), want)
+    # the packet's ANY as OpenCL's any() (ANY_BUILTIN: Intel's row of PLATFORMS), on any device
+    np.testing.assert_array_equal(_variations(rows, precision, packet_width, device, "intel"), want)
