@@ -124,6 +124,8 @@ def newton(a: list[float], lo: float, hi: float, flo: float, fhi: float) -> tupl
         following = step if inside else s if settled else 0.5 * (lo + hi)
         done = abs(following - s) <= 0.5 * TOLERANCE
         s = following
+        if hi - lo <= TOLERANCE:  # the bracket is the tolerance wide: its middle, as the kernel's
+            return 0.5 * (lo + hi), steps
         if done:
             break
     return s, steps
