@@ -717,23 +717,24 @@ __kernel void solve(__global const double *coefficients, double tol, __global do
 @pytest.mark.parametrize("solver", ["bernstein", "descartes", "sturm"])
 def test_a_root_just_past_an_isolating_interval_is_not_taken(solver, device):
     """A root r inside an isolating interval whose end e (1, or 1/2 after a bisection) has another
-    root a hair past it, e + delta with delta from 1e-15 to 1e-12: the refinement, drawn towards the
-    outer root, reports r (Newton's step of tol / 2 or less out of the bracket keeps its point only
-    where p is zero within rounding there; here p is not, so the search goes on inside)."""
-    cases = []
-    for r in (0.1, 0.3, 0.45):
-        for end in (1.0, 0.5):
-            for delta in (1e-15, 5e-14, 2e-13, 4e-13, 1e-12):
-                for rest in ([2.0, 3.0], None):
-                    roots = [r, end + delta] + (rest or [])
-                    p = np.polynomial.polynomial.polyfromroots(roots)
-                    if rest is None:  # a complex pair instead: (x - r)(x - e - delta)(x^2 + 1)
-                        p = np.polynomial.polynomial.polymul(p, [1.0, 0.0, 1.0])
-                    cases.append((r, p))
-    rows = np.array([p for _, p in cases])
-    got = _first_roots(solver, rows, device=device)
-    bad = [(r, g) for (r, _), g in zip(cases, got) if not abs(g - r) <= 1e-11]
-    assert not bad, bad
+    root a hair past it, e + delta with delta from 1e-15 to 1e-12, at degree 4 and 8 (the rest of the
+    roots real or complex, outside (0, 1]): the refinement, drawn towards the outer root, reports r
+    (Newton's step of tol / 2 or less out of the bracket keeps its point only where p changes sign
+    tol inside the bracket from it; here it does not, so the search goes on inside)."""
+    poly = np.polynomial.polynomial
+    for rest in ([2.0, 3.0], [2.0, 3.0, 4.5, -1.5, 6.0, 2.5]):  # degree 4, then 8
+        cases = []
+        for r in (0.1, 0.3, 0.45):
+            for end in (1.0, 0.5):
+                for delta in (1e-15, 5e-14, 2e-13, 4e-13, 1e-12):
+                    real = poly.polyfromroots([r, end + delta] + rest)  # the rest real
+                    pairs = poly.polyfromroots([r, end + delta])  # the rest complex pairs x^2 + 1
+                    for _ in range(len(rest) // 2):
+                        pairs = poly.polymul(pairs, [1.0, 0.0, 1.0])
+                    cases += [(r, real), (r, pairs)]
+        got = _first_roots(solver, np.array([p for _, p in cases]), device=device)
+        bad = [(r, g) for (r, _), g in zip(cases, got) if not abs(g - r) <= 1e-11]
+        assert not bad, (len(cases[0][1]) - 1, bad)
 
 
 @pytest.mark.slow
