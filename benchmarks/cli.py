@@ -4,6 +4,7 @@ with algcl's and PoCL's caches warm; and the whole process against surf's.
     python benchmarks/cli.py                                   # the five surfaces, median of 5 rounds
     python benchmarks/cli.py --runs 3 --surfaces steiner kummer --json cli.json
     python benchmarks/cli.py --baseline /tmp/algcl-before      # also an older checkout's process
+    python benchmarks/cli.py --baseline /tmp/algcl-before --processes-only --runs 15   # only the two
 
 Each round runs, for each surface, taking turns:
 
@@ -18,7 +19,9 @@ Each round runs, for each surface, taking turns:
 * the whole ``algcl render`` process, with the binary cache (hit) and without (miss), and with the
   hit writing a binary PPM instead of the PNG (surf's own output format: no compression); with
   --baseline, the same command run by the algcl of another checkout (``python -m algcl.cli`` in
-  that folder) on the same caches, and by this checkout's the same way (``python -m``);
+  that folder) on the same caches, and by this checkout's the same way (``python -m``), one after
+  the other in each round, with the median of the rounds' ratios (``/ baseline``); with
+  --processes-only, those two alone;
 * the stack's floor: a process that only imports numpy, pyopencl and OpenImageIO and lists the
   OpenCL platforms (`FLOOR`), the least any process on the libraries the design fixes takes;
 * with surf installed (Debian's ``surf-alggeo-nox``): surf's whole process on the same surface,
@@ -89,7 +92,7 @@ STAGES = ["python start", "import algcl", "pyopencl + device", "load surface", "
           "write PNG", "stages in all (child)", "algcl render process (hit)", "algcl render process (miss)",
           "algcl render process (hit), PPM", "python -m algcl.cli process (hit)", "baseline process",
           "stack floor process", "surf process", "algcl render (hit) / surf", "algcl render PPM / surf",
-          "stack floor / surf"]
+          "stack floor / surf", "python -m algcl.cli / baseline"]
 # The least any process on algcl's stack takes: Python, the three libraries the design fixes
 # (numpy, pyopencl, OpenImageIO) imported and the OpenCL platforms listed, nothing rendered.
 FLOOR = "import numpy, pyopencl, OpenImageIO; pyopencl.get_platforms()"
@@ -146,6 +149,9 @@ def main() -> None:
     ap.add_argument("--surfaces", nargs="+", default=SURFACES)
     ap.add_argument("--baseline", help="a checkout of another algcl whose `python -m algcl.cli render` "
                                        "is timed too")
+    ap.add_argument("--processes-only", action="store_true",
+                    help="with --baseline: time only its and this checkout's `python -m algcl.cli` "
+                         "processes, taking turns (more rounds in the same time)")
     ap.add_argument("--no-surf", action="store_true", help="leave surf out")
     ap.add_argument("--threads", type=int, default=os.cpu_count(), help="surf's SURFALGGEO_NPROCESSORS")
     ap.add_argument("--json", help="add the run to this file (created if absent)")
@@ -154,6 +160,8 @@ def main() -> None:
         raise SystemExit("--runs and --size must be at least 1")
     if args.baseline and not os.path.isfile(os.path.join(args.baseline, "algcl", "cli.py")):
         raise SystemExit(f"--baseline {args.baseline}: not an algcl checkout (no algcl/cli.py)")
+    if args.processes_only and not args.baseline:
+        raise SystemExit("--processes-only needs --baseline")
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # this checkout
     cli = shutil.which("algcl") or os.path.join(os.path.dirname(sys.executable), "algcl")
     if not os.path.exists(cli):
@@ -183,14 +191,23 @@ def main() -> None:
             child = [sys.executable, "-c", CHILD, name, str(args.size), out]
             render = [cli, "render", name, "--size", size, "-o", out, "--quiet"]
             ppm = [cli, "render", name, "--size", size, "-o", out[:-4] + ".ppm", "--quiet"]
+            module = [sys.executable, "-m", "algcl.cli", *render[1:]]
             _wall(child, work)  # untimed: every cache warm, the miss folder's surface and probe too
             _wall(child, work, miss_env)
-            surf = None if args.no_surf else _surf_tool(name, args.size, work, args.threads)
+            if args.processes_only:
+                for folder in (args.baseline, here):
+                    _wall(module, folder)  # untimed: each checkout's binaries in the cache
+            surf = None if args.no_surf or args.processes_only else _surf_tool(name, args.size, work,
+                                                                                   args.threads)
             if isinstance(surf, str):
                 print(f"# {name}: surf left out: {surf}")
                 surf = None
             times: dict[str, list[float]] = {s: [] for s in STAGES}
             for _ in range(args.runs):
+                if args.processes_only:
+                    times["baseline process"].append(_wall(module, args.baseline)[0])
+                    times["python -m algcl.cli process (hit)"].append(_wall(module, here)[0])
+                    continue
                 times["python start"].append(_wall([sys.executable, "-c", "pass"], work)[0])
                 report = json.loads(_wall(child, work)[1].splitlines()[-1])
                 if report["counts"]["binary"] < 1 or report["counts"]["source"] or report["sympy"]:
@@ -207,12 +224,14 @@ def main() -> None:
                 times["algcl render process (hit), PPM"].append(_wall(ppm, work)[0])
                 times["stack floor process"].append(_wall([sys.executable, "-c", FLOOR], work)[0])
                 if args.baseline:
-                    module = [sys.executable, "-m", "algcl.cli", *render[1:]]
                     times["baseline process"].append(_wall(module, args.baseline)[0])
                     times["python -m algcl.cli process (hit)"].append(_wall(module, here)[0])
                 if surf is not None:
                     times["surf process"].append(surf())
             medians = {s: statistics.median(v) for s, v in times.items() if v}
+            if args.baseline:  # the median of the rounds' ratios: each pair run one after the other
+                pairs = zip(times["python -m algcl.cli process (hit)"], times["baseline process"])
+                medians["python -m algcl.cli / baseline"] = statistics.median(a / b for a, b in pairs)
             if "surf process" in medians:
                 for ratio, stage in (("algcl render (hit) / surf", "algcl render process (hit)"),
                                      ("algcl render PPM / surf", "algcl render process (hit), PPM"),
@@ -221,7 +240,7 @@ def main() -> None:
             for stage in [s for s in STAGES if s in medians] + [s for s in medians if s not in STAGES]:
                 v = times.get(stage) or []
                 row = {"surface": name, "stage": stage, "median_s": round(medians[stage], 4)}
-                if stage.endswith("/ surf"):
+                if stage.endswith(("/ surf", "/ baseline")):
                     row = {"surface": name, "stage": stage, "ratio": round(medians[stage], 3)}
                 else:
                     row.update(min_s=round(min(v), 4), max_s=round(max(v), 4), runs=len(v))
