@@ -1,18 +1,23 @@
-"""Predicted primary roots (render(predict=True), kernels/predict.cl) against the plain render.
+"""Per-ray, packet and tile variants of the primary render side by side: the full solver one ray a
+work-item (lanes = 1, what a GPU gets), the full solver in the device's packets (the default
+render), and roots predicted from a coarse grid of tiles and proven (render(predict=True),
+kernels/predict.cl, in the device's packets).
 
     python benchmarks/predict.py                                  # 1024x1024, median of 7, five surfaces
     python benchmarks/predict.py --size 512 --runs 9 --surfaces barth-sextic endrass-octic
 
-Each surface is rendered once each way to build and warm up; then, --runs times, a plain frame and
-a predicted frame right after each other (double precision, auto solver, the device's packets). The
-table gives the median wall time per frame of each (`render_seconds`), the median CPU time of the
-process over the frame (time.process_time: PoCL's worker threads included) and the median of the
-per-round CPU-time ratios plain / predicted, so the ratio is measured side by side on this shared
-machine. The shares are of all pixels, from Scene.primary_hits at the same size: settled by the
-coarse pass (the full solver on every 4th pixel of every 4th row), by a proven prediction (a hit, or
-a miss where every coarse neighbour missed), by the full solver (after a failed proof, or with no
-prediction: the coarse neighbours disagree), or outside the clip region. The answers agree: each
-row also checks that the two renders' hit masks are the same.
+Each surface is rendered once each way to build and warm up; then, --runs times, the three frames
+right after each other (double precision, auto solver). The table gives the median wall time per
+frame of each (`render_seconds`), the median CPU time of the process over the frame
+(time.process_time: the device's worker threads included) and the medians of the per-round
+CPU-time ratios per-ray / packet and packet / predicted (above 1: the second is faster), so each
+ratio is measured side by side on this shared machine. The shares are of all pixels and say which
+stage settles each ray: the per-ray and packet variants settle every pixel inside the clip region
+with the full solver ("full" column); the predicted variant's, from Scene.primary_hits at the same
+size, are the coarse pass (the full solver on every 4th pixel of every 4th row), a proven
+prediction (a hit, or a miss where every coarse neighbour missed), the full solver (after a failed
+proof, or with no prediction: the coarse neighbours disagree), and outside the clip region. The
+answers agree: each round checks that the three hit masks are the same.
 """
 
 from __future__ import annotations
@@ -29,12 +34,13 @@ from algcl.bench import run_header
 SURFACES = ["steiner", "kummer", "barth-sextic", "endrass-octic", "chmutov-16"]
 STAGES = {"coarse": [0], "proven hit": [1], "proven miss": [5], "full, proof failed": [2],
           "full, unpredicted": [3], "outside": [4]}
+VARIANTS = {"per-ray": {"lanes": 1}, "packet": {}, "predicted": {"predict": True}}
 
 
-def frame(scene, size: int, predict: bool) -> tuple[float, float, np.ndarray]:
+def frame(scene, size: int, options: dict) -> tuple[float, float, np.ndarray]:
     """Wall seconds (render_seconds), CPU seconds of the process and the hit mask of one frame."""
     cpu = time.process_time()
-    img = scene.render(size, size, predict=predict, precision="double")
+    img = scene.render(size, size, precision="double", **options)
     return float(img.metadata["render_seconds"]), time.process_time() - cpu, img.hits
 
 
@@ -46,29 +52,35 @@ def main() -> None:
     args = ap.parse_args()
 
     print(run_header(None, f"{args.size}x{args.size} double, median of {args.runs}"))
-    print("| surface | degree | plain ms/frame | predicted ms/frame | plain CPU ms | predicted CPU ms | "
-          "CPU ratio | " + " | ".join(STAGES) + " |")
-    print("| --- " * (7 + len(STAGES)) + "|")
+    print("| surface | degree | " + " | ".join(f"{v} ms/frame" for v in VARIANTS) + " | "
+          + " | ".join(f"{v} CPU ms" for v in VARIANTS)
+          + " | per-ray / packet CPU | packet / predicted CPU | full (per-ray, packet) | "
+          + " | ".join(f"predicted: {s}" for s in STAGES) + " |")
+    print("| --- " * (6 + 2 * len(VARIANTS) + len(STAGES)) + "|")
     for name in args.surfaces:
         scene = algcl.load(name)
-        for predict in (False, True):  # the builds and PoCL's specialisation for the launch size
-            frame(scene, args.size, predict)
-        wall: dict[bool, list[float]] = {False: [], True: []}
-        cpu: dict[bool, list[float]] = {False: [], True: []}
+        for options in VARIANTS.values():  # the builds and the first launches
+            frame(scene, args.size, options)
+        wall: dict[str, list[float]] = {v: [] for v in VARIANTS}
+        cpu: dict[str, list[float]] = {v: [] for v in VARIANTS}
         for _ in range(args.runs):
-            masks = {}
-            for predict in (False, True):
-                w, c, masks[predict] = frame(scene, args.size, predict)
-                wall[predict].append(w)
-                cpu[predict].append(c)
-            if not np.array_equal(masks[False], masks[True]):
-                raise SystemExit(f"{name}: the predicted render's hits differ from the plain render's")
-        ratio = statistics.median(p / q for p, q in zip(cpu[False], cpu[True]))
+            masks = []
+            for variant, options in VARIANTS.items():
+                w, c, mask = frame(scene, args.size, options)
+                wall[variant].append(w)
+                cpu[variant].append(c)
+                masks.append(mask)
+            if not all(np.array_equal(masks[0], m) for m in masks[1:]):
+                raise SystemExit(f"{name}: the variants' hit masks differ")
+        per_ray = statistics.median(p / q for p, q in zip(cpu["per-ray"], cpu["packet"]))
+        predicted = statistics.median(p / q for p, q in zip(cpu["packet"], cpu["predicted"]))
         _, stage = scene.primary_hits(args.size, args.size)
         shares = [np.isin(stage, codes).mean() for codes in STAGES.values()]
-        print(f"| {name} | {scene.surface.degree} | {1e3 * statistics.median(wall[False]):.1f} | "
-              f"{1e3 * statistics.median(wall[True]):.1f} | {1e3 * statistics.median(cpu[False]):.1f} | "
-              f"{1e3 * statistics.median(cpu[True]):.1f} | {ratio:.2f} | "
+        full = 1 - shares[-1]
+        print(f"| {name} | {scene.surface.degree} | "
+              + " | ".join(f"{1e3 * statistics.median(wall[v]):.1f}" for v in VARIANTS) + " | "
+              + " | ".join(f"{1e3 * statistics.median(cpu[v]):.1f}" for v in VARIANTS)
+              + f" | {per_ray:.2f} | {predicted:.2f} | {100 * full:.1f}% | "
               + " | ".join(f"{100 * s:.1f}%" for s in shares) + " |", flush=True)
 
 
