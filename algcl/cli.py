@@ -264,15 +264,10 @@ def _render(args) -> None:
     from .write import check_alpha, check_writable
 
     _once(args.param)
-    one_frame = _own_process and args.device is None and not os.environ.get("PYOPENCL_CTX")
-    if one_frame:
+    if _own_process and args.device is None and not os.environ.get("PYOPENCL_CTX"):
         device.default_only()  # one frame on the default device, then the process ends
     check_writable(args.output)  # before the work, not after it
     alpha = check_alpha(args.output, alpha_for(args.output, args.alpha))
-    if one_frame:
-        # After OpenImageIO's import (check_writable): the dynamic loader loads one library at a
-        # time, so the thread's and OpenImageIO's would wait for each other.
-        device.warm_up()
     began = time.perf_counter()
     scene = load(args.surface)
     w, h = args.size

@@ -18,16 +18,12 @@ libraries are not loaded at all, since the default is the same device without th
 from __future__ import annotations
 
 import dataclasses
-import glob
 import hashlib
-import importlib.machinery
-import importlib.util
 import os
 import re
 import sys
 import sysconfig
 import tempfile
-import threading
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -248,137 +244,6 @@ def register_bundled_icds(environ: dict | None = None, prefixes: list[str] | Non
     return added
 
 
-# ---- loading the implementations on a second thread ----------------------------------------------------
-
-_warm_up: threading.Thread | None = None
-
-
-def _pyopencl_folder() -> str | None:
-    """The folder of the pyopencl package that ``import pyopencl`` would load, found without importing
-    it; None where there is none."""
-    spec = importlib.util.find_spec("pyopencl")
-    folders = list(spec.submodule_search_locations or []) if spec is not None else []
-    return os.path.abspath(folders[0]) if folders else None
-
-
-def _set_pyopencl_home() -> None:
-    """Set ``PYOPENCL_HOME`` as ``import pyopencl`` does (its package's folder; its ICD loader finds
-    pyopencl's own PoCL there), without importing it."""
-    if "pyopencl" in sys.modules:
-        return
-    folder = _pyopencl_folder()
-    if folder is not None:
-        os.environ["PYOPENCL_HOME"] = folder
-
-
-def _extension_and_loader(folder: str) -> tuple[str, str] | None:
-    """pyopencl's extension module (``_cl``) in *folder* and the ICD loader it links: the one its
-    wheel carries (``.libs/libOpenCL*``), else the system's ``libOpenCL.so.1``; None without the
-    extension."""
-    extensions = [p for suffix in importlib.machinery.EXTENSION_SUFFIXES
-                  for p in sorted(glob.glob(os.path.join(folder, "_cl" + suffix)))]
-    if not extensions:
-        return None
-    carried = sorted(glob.glob(os.path.join(folder, ".libs", "libOpenCL*.so*")))
-    return extensions[0], carried[0] if carried else "libOpenCL.so.1"
-
-
-def warm_up() -> None:
-    """Start loading the OpenCL implementations on a thread of its own, for a process that renders
-    one frame: the ICD loader lists the platforms, and a context is made and released on each CPU
-    device (the default's candidates, `default_candidates`). Their libraries stay loaded and their
-    one-time set-up is done, so the main thread's own listing and context (`_platforms`,
-    `context_for`) cost next to nothing; meanwhile the main thread imports pyopencl, on the other
-    core. The thread calls the loader through `ctypes`, which lets go of Python's lock in each call,
-    and the loader it calls is the one pyopencl links, loaded as pyopencl loads it
-    (`_load_implementations`). Nothing it makes is kept: any failure is met again, and reported, by
-    the main thread's own calls.
-
-    The rules that keep it the same as a process without it:
-
-    * what the loader reads is settled before the thread starts, since the loader reads its settings
-      once: ``PYOPENCL_HOME`` (as pyopencl's import sets it), the bundled libraries named or left out
-      (`_skip_bundled`, `register_bundled_icds`);
-    * the environment gains no variable while the thread runs (C's ``setenv`` of a new name may move
-      the array another thread's ``getenv`` reads): numpy, whose import adds and removes one, is
-      imported first, and pyopencl's import only sets ``PYOPENCL_HOME`` again, to its value;
-    * the main thread's first call into OpenCL, the listing, waits for the thread (`_join_warm_up`):
-      the loader's first call is not safe on two threads at once.
-    """
-    global _warm_up
-    if _warm_up is not None or "pyopencl" in sys.modules:
-        return
-    folder = _pyopencl_folder()
-    libraries = _extension_and_loader(folder) if folder is not None else None
-    if libraries is None:
-        return
-    import numpy  # noqa: F401 - before the thread: see the rules above
-
-    _set_pyopencl_home()
-    _skip_bundled()
-    register_bundled_icds()
-    _warm_up = threading.Thread(target=_load_implementations, args=libraries,
-                                name="algcl OpenCL warm-up", daemon=True)
-    _warm_up.start()
-
-
-def _join_warm_up() -> None:
-    if _warm_up is not None:
-        _warm_up.join()
-
-
-CL_DEVICE_TYPE_CPU = 1 << 1
-
-
-def _load_implementations(extension: str, loader: str) -> int:
-    """Load pyopencl's *extension* module's library, then list the platforms through the ICD *loader*
-    it links and make and release a context on each CPU device; the number of contexts made. The
-    loader is loaded as the extension's dependency, as ``import pyopencl`` loads it, since where it
-    finds an implementation's library named without a folder depends on that: on the extension's
-    run-time search path (pyopencl's wheel finds its own PoCL so). An error ends it quietly (the
-    main thread's own calls meet it again).
-
-    >>> _load_implementations("/nonexistent/_cl.so", "/nonexistent/libOpenCL.so.1")
-    0
-    """
-    import ctypes
-
-    made = 0
-    try:
-        ctypes.CDLL(extension)
-        cl = ctypes.CDLL(loader)
-    except OSError:
-        return made
-    p, u32 = ctypes.c_void_p, ctypes.c_uint32
-    try:
-        cl.clGetPlatformIDs.argtypes = [u32, ctypes.POINTER(p), ctypes.POINTER(u32)]
-        cl.clGetDeviceIDs.argtypes = [p, ctypes.c_uint64, u32, ctypes.POINTER(p), ctypes.POINTER(u32)]
-        cl.clCreateContext.argtypes = [p, u32, ctypes.POINTER(p), p, p, ctypes.POINTER(ctypes.c_int32)]
-        cl.clCreateContext.restype = p
-        cl.clReleaseContext.argtypes = [p]
-    except AttributeError:  # a library without these entry points
-        return made
-    count = u32(0)
-    if cl.clGetPlatformIDs(0, None, ctypes.byref(count)) != 0 or not count.value:
-        return made
-    platforms = (p * count.value)()
-    if cl.clGetPlatformIDs(count.value, platforms, None) != 0:
-        return made
-    for platform in platforms:
-        n = u32(0)
-        if cl.clGetDeviceIDs(platform, CL_DEVICE_TYPE_CPU, 0, None, ctypes.byref(n)) != 0 or not n.value:
-            continue
-        devices = (p * n.value)()
-        if cl.clGetDeviceIDs(platform, CL_DEVICE_TYPE_CPU, n.value, devices, None) != 0:
-            continue
-        for i in range(n.value):
-            context = cl.clCreateContext(None, 1, ctypes.byref(p(devices[i])), None, None, None)
-            if context:
-                cl.clReleaseContext(context)
-                made += 1
-    return made
-
-
 # ---- the default device without the bundled libraries ------------------------------------------------
 
 # Set (not empty, not 0): every process lists every platform, `default_only` or not.
@@ -457,7 +322,7 @@ def _skip_bundled() -> None:
     global _registered, _without_bundled
     if _registered or not _default_only or os.environ.get("ALGCL_NO_BUNDLED_ICDS", "") not in ("", "0"):
         return
-    _set_pyopencl_home()  # a setting of the loader's, part of the fingerprint
+    _pyopencl()  # its settings are part of the fingerprint
     fingerprint = icd_fingerprint()
     name = _cache_name("default device|" + fingerprint)
     record = cache.load("probe", name)
@@ -512,7 +377,6 @@ class _Entry:
 
 def _platforms():
     cl = _cl()
-    _join_warm_up()
     try:
         platforms = cl.get_platforms()
     except cl.Error:

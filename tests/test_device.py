@@ -303,10 +303,8 @@ import json, os, sys
 from algcl import cli
 end = os._exit
 def report(status):
-    from algcl import device
     with open("/proc/self/maps") as f:
-        print(json.dumps({"status": status, "intel": "libintelocl" in f.read(),
-                          "warmed": device._warm_up is not None}), flush=True)
+        print(json.dumps({"status": status, "intel": "libintelocl" in f.read()}), flush=True)
     end(status)
 os._exit = report
 sys.argv = ["algcl", *sys.argv[1:]]
@@ -400,74 +398,3 @@ def test_main_in_a_process_of_its_own_caller_lists_every_platform(tmp_path, monk
     monkeypatch.setattr(device, "_default_only", False)
     assert main(["render", "steiner", "--size", "8x8", "-o", str(tmp_path / "s.png"), "--quiet"]) == 0
     assert not device._default_only
-
-
-# ---- the warm-up thread: the implementations loaded while pyopencl imports -----------------------------
-
-# A child that lists the devices and finds the default, warmed up first (argv[2] "warm") or not, as a
-# `default_only` process (argv[1] "default") or one listing every platform; what it found, and which
-# ICD loaders it has loaded.
-LISTING = """
-import json, sys
-from algcl import device
-if sys.argv[1] == "default":
-    device.default_only()
-if sys.argv[2] == "warm":
-    device.warm_up()
-started = device._warm_up is not None
-try:
-    chosen = device.context_for(None).devices[0]  # first, as a render does
-    found = [("default", chosen.platform.name.strip(), chosen.name.strip())]
-    found += [(e.index, e.platform.name.strip(), e.device.name.strip()) for e in device._enumerate()]
-except Exception as exc:  # the same failure, warmed or not
-    found = [type(exc).__name__, str(exc)]
-with open("/proc/self/maps") as f:
-    loaders = sorted({line.split()[-1] for line in f if "libOpenCL" in line})
-print(json.dumps({"found": found, "loaders": loaders, "started": started,
-                  "alive": started and device._warm_up.is_alive()}))
-"""
-
-
-def _listing(mode: str, warm: bool, env: dict, cwd) -> dict:
-    import json
-
-    r = subprocess.run([sys.executable, "-c", LISTING, mode, "warm" if warm else "cold"], cwd=cwd,
-                       capture_output=True, text=True, timeout=300, env=env)
-    assert r.returncode == 0, r.stderr
-    return json.loads(r.stdout.splitlines()[-1])
-
-
-@pytest.mark.parametrize("mode, setting", [("default", "as set"), ("every", "as set"),
-                                           ("default", "no bundled"), ("default", "an empty vendor folder")])
-def test_a_warmed_up_process_finds_what_one_without_the_warm_up_finds(mode, setting, tmp_path):
-    """The warm-up changes nothing a process finds: the same platforms, devices, indices and default
-    (or the same error), with one ICD loader loaded, pyopencl's, and the thread done by the listing.
-    The cases: the loader's settings as they are, the bundled libraries turned off, and a vendor
-    folder without ICDs (only the bundled libraries, or none); a `default_only` process and one
-    listing every platform."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("OCL_ICD_FILENAMES", "ALGCL_ADDED_ICDS", "PYOPENCL_CTX", device.EVERY_PLATFORM)}
-    if setting == "no bundled":
-        env["ALGCL_NO_BUNDLED_ICDS"] = "1"
-    elif setting == "an empty vendor folder":
-        (tmp_path / "vendors").mkdir()
-        env["OCL_ICD_VENDORS"] = str(tmp_path / "vendors")
-    # Each order from an empty cache: a first process remembers the default, and a second one may
-    # then leave the bundled libraries out.
-    runs = {}
-    for first in (False, True):
-        env["ALGCL_CACHE_DIR"] = str(tmp_path / f"cache-{first}")
-        runs[first] = [_listing(mode, first, env, tmp_path), _listing(mode, not first, env, tmp_path)]
-    for cold, warm in ((runs[False][0], runs[True][0]), (runs[True][1], runs[False][1])):
-        assert warm["found"] == cold["found"]
-        assert warm["started"] and not cold["started"]
-        assert not warm["alive"]
-        assert warm["loaders"] == cold["loaders"] and len(warm["loaders"]) <= 1
-
-
-def test_only_the_command_s_own_default_render_warms_up(tmp_path):
-    cache_dir = tmp_path / "cache"
-    args = ["render", "steiner", "--size", "8x8", "-o", str(tmp_path / "s.png")]
-    assert _cli_child(args, tmp_path, cache_dir)["warmed"]
-    named = device.default_device().index
-    assert not _cli_child([*args, "--device", named], tmp_path, cache_dir)["warmed"]
