@@ -29,6 +29,7 @@ from types import SimpleNamespace
 
 from . import cache
 from .errors import AlgclError
+from .host import processor_identity
 
 _contexts: dict[str, object] = {}
 _probed: dict[str, Probe] = {}  # probe key -> what the probe found, in this process
@@ -262,7 +263,8 @@ def icd_fingerprint(environ: dict | None = None) -> str:
     it can be told without loading them: the loader's settings (``OCL_ICD_FILENAMES``,
     ``OCL_ICD_VENDORS``, ``PYOPENCL_HOME``, ``ALGCL_ADDED_ICDS``, ``ALGCL_NO_BUNDLED_ICDS``), the
     ``.icd`` files read, each library they and `bundled_icds` name (its path, size and modification
-    time, a bare name looked up beside the ``.icd`` files), the processor's model and algcl's version.
+    time, a bare name looked up beside the ``.icd`` files), the processor (`algcl.host.processor_identity`)
+    and algcl's version.
 
     >>> icd_fingerprint({"OCL_ICD_VENDORS": "/none"}) == icd_fingerprint({"OCL_ICD_VENDORS": "/none"})
     True
@@ -285,22 +287,7 @@ def icd_fingerprint(environ: dict | None = None) -> str:
         found = next((p for p in places if os.path.isfile(p)), None)
         stat = os.stat(found) if found else None
         libraries.append(f"{named}:{found}:{stat.st_size}:{stat.st_mtime_ns}" if stat else f"{named}:?")
-    return "|".join([*settings, *icds, *libraries, _processor(), f"algcl {__version__}"])
-
-
-def _processor() -> str:
-    """The processor's model as the operating system names it (Linux: /proc/cpuinfo), else its
-    architecture."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    import platform
-
-    return platform.machine()
+    return "|".join([*settings, *icds, *libraries, processor_identity(), f"algcl {__version__}"])
 
 
 def default_only() -> None:

@@ -35,6 +35,7 @@ from importlib import resources
 
 from .compiler import MAX_DEGREE, CompiledSurface
 from .errors import AlgclError
+from .host import processor_identity
 
 PRECISIONS = ("float", "double")
 DEFAULT_TOLERANCE = {"float": 1e-6, "double": 1e-12}
@@ -106,6 +107,17 @@ PLATFORMS = {
 UNFUSED_COEFFICIENTS = ("yuksel",)
 # Float programs: unsuffixed constants are float, so that no double arithmetic creeps in.
 PRECISION_OPTIONS = {"float": ("-cl-single-precision-constant",), "double": ()}
+
+
+def host_define() -> str:
+    """The build option that names the host processor (`algcl.host.processor_identity`). No kernel
+    reads it: it makes every cache of a built program, which all hash the options, one per
+    processor.
+
+    >>> host_define().startswith("-DALGCL_HOST_")
+    True
+    """
+    return f"-DALGCL_HOST_{processor_identity()}"
 
 
 def platform_of(context) -> str:
@@ -405,8 +417,9 @@ class Program:
         return values
 
     def build_options(self) -> list[str]:
-        """The options the program is built with: the platform's and the precision's."""
-        return [*PLATFORMS[self.platform].options, *PRECISION_OPTIONS[self.precision]]
+        """The options the program is built with: the platform's, the precision's and the host
+        processor's define (`host_define`)."""
+        return [*PLATFORMS[self.platform].options, *PRECISION_OPTIONS[self.precision], host_define()]
 
     def files(self) -> list[str]:
         """The kernel files the program includes, in order (solver files once per copy)."""
@@ -678,7 +691,7 @@ def _from_source(context, program: Program, options: list[str]):
     import pyopencl as cl
 
     try:
-        built = cl.Program(context, program.text).build(options=options)
+        built = _built_from_text(cl, context, program.text, options)
     except cl.Error as exc:
         fd, path = tempfile.mkstemp(prefix="algcl-failed-", suffix=".cl")
         with os.fdopen(fd, "w") as f:
@@ -686,6 +699,20 @@ def _from_source(context, program: Program, options: list[str]):
         raise AlgclError(f"the OpenCL build failed; the source is saved at {path}\n{exc}") from None
     _build_counts["source"] += 1
     return built
+
+
+def _built_from_text(cl, context, text: str, options: list[str]):
+    """*text* built through pyopencl's cache of built programs; without it where the cache fails.
+    A binary in pyopencl's cache that the device refuses (``INVALID_BINARY``: another processor's,
+    another version of the implementation's) sends pyopencl (2026.1) down a path that reads
+    ``PYOPENCL_CACHE_FAILURE_FATAL`` from the environment without a default, a `KeyError` where it
+    is unset; the program is then built from its text alone."""
+    try:
+        return cl.Program(context, text).build(options=options)
+    except KeyError as exc:
+        if exc.args != ("PYOPENCL_CACHE_FAILURE_FATAL",):
+            raise
+        return cl.Program(context, text).build(options=options, cache_dir=False)
 
 
 def _from_binary(context, program: Program, options: list[str]):

@@ -102,6 +102,24 @@ def test_a_binary_the_device_refuses_falls_back_to_the_source(tmp_path):
     assert again["hits"] == first["hits"]
 
 
+def test_a_binary_pyopencl_s_cache_holds_that_the_device_refuses_falls_back_to_the_text(tmp_path):
+    """pyopencl keeps built programs in a cache of its own (on devices other than PoCL's), looked up
+    on a miss of algcl's. A binary there that the device refuses (another processor's, another
+    version's: here junk) leaves the program to be built from its text, not a traceback
+    (`algcl.program._built_from_text`)."""
+    env = {"XDG_CACHE_HOME": str(tmp_path / "home-cache"), "ALGCL_NO_BINARIES": "1"}
+    first = _render(tmp_path, tmp_path / "cache", **env)
+    kept = sorted((tmp_path / "home-cache").rglob("binary"))
+    if not kept:
+        pytest.skip("pyopencl keeps no binaries for this device (PoCL)")
+    junk = b"not an OpenCL binary " * 64
+    for path in kept:
+        path.write_bytes(junk)
+    again = _render(tmp_path, tmp_path / "cache", **env)
+    assert again["counts"]["source"] >= 1
+    assert again["hits"] == first["hits"]
+
+
 @pytest.mark.parametrize("switch", ["ALGCL_NO_CACHE", "ALGCL_NO_BINARIES"])
 def test_no_cache_or_no_binaries_keeps_and_loads_no_binaries(tmp_path, switch):
     counts = _render(tmp_path, tmp_path / "cache", **{switch: "1"})["counts"]

@@ -11,7 +11,7 @@ import pytest
 import algcl
 from algcl import program as programs
 from algcl.errors import AlgclError
-from algcl.program import LAYERS, PLATFORMS, SOLVERS, Effects, Program
+from algcl.program import LAYERS, PLATFORMS, SOLVERS, Effects, Program, host_define
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +94,7 @@ def test_defines_follow_the_description(torus):
 def test_build_options_and_switches_come_from_the_platform_table(torus):
     for name, platform in PLATFORMS.items():
         program = Program("float", 1, torus, platform=name)
-        assert program.build_options() == [*platform.options, "-cl-single-precision-constant"]
+        assert program.build_options() == [*platform.options, "-cl-single-precision-constant", host_define()]
         assert all(program.defines()[k] == v for k, v in platform.defines)
     # PoCL's builtins are library calls; the element-wise forms are for it alone.
     assert Program("double", 1, torus, platform="pocl").defines()["ELEMENTWISE_BUILTINS"] == 1

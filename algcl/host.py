@@ -1,0 +1,61 @@
+"""The processor this process runs on, as the caches of built programs must tell it apart.
+
+A CPU device's program is machine code for the processor it was built on. Its name does not say
+which one: a virtual machine's is often just "AMD EPYC", across generations with and without
+AVX-512. A cache folder that two machines share (a network home folder, a copied image) would then
+hand one processor's code, or a probe's verdict, to another. `processor_identity` hashes what sets
+the instructions a compiler may use: the vendor, family and model, and the feature flags.
+`algcl.program` builds every program with it as a define (``ALGCL_HOST``). Every cache of a built
+program is therefore per processor: pyopencl's, algcl's binaries and the implementation's own all
+hash the build options. So are the probe's results (`algcl.device.probe_key`), which hash the
+probe program.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import platform
+
+CPUINFO = "/proc/cpuinfo"
+# The fields of /proc/cpuinfo's first processor that decide the instructions it runs.
+IDENTITY_FIELDS = ("vendor_id", "cpu family", "model", "model name", "flags", "Features", "CPU implementer",
+                   "CPU architecture", "CPU variant", "CPU part", "isa")
+
+
+def identity_of(cpuinfo: str, machine: str) -> str:
+    """The identity of the processor that *cpuinfo* (the text of /proc/cpuinfo; empty where there is
+    none) describes, on the architecture *machine*: 12 hexadecimal digits. Feature flags count as
+    a set, whatever their order.
+
+    >>> identity_of("vendor_id : AuthenticAMD\\nflags : sse2 avx2\\n", "x86_64") == identity_of(
+    ...     "vendor_id : AuthenticAMD\\nflags : avx2 sse2\\n\\nprocessor : 1\\nflags : sse2\\n", "x86_64")
+    True
+    >>> identity_of("flags : sse2 avx2\\n", "x86_64") == identity_of("flags : sse2 avx2 avx512f\\n", "x86_64")
+    False
+    """
+    fields = {}
+    for line in cpuinfo.split("\n\n", 1)[0].splitlines():  # the first processor's block
+        name, sep, value = line.partition(":")
+        name = name.strip()
+        if sep and name in IDENTITY_FIELDS and name not in fields:
+            words = value.split()
+            fields[name] = " ".join(sorted(words) if name in ("flags", "Features", "isa") else words)
+    text = "\n".join([machine, *(f"{k}={fields[k]}" for k in IDENTITY_FIELDS if k in fields)])
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+@functools.cache
+def processor_identity() -> str:
+    """This machine's `identity_of`: /proc/cpuinfo's where there is one, else the architecture and
+    `platform.processor`'s name.
+
+    >>> len(processor_identity())
+    12
+    """
+    try:
+        with open(CPUINFO) as f:
+            cpuinfo = f.read()
+    except OSError:
+        cpuinfo = f"model name : {platform.processor()}"
+    return identity_of(cpuinfo, platform.machine())
