@@ -39,12 +39,16 @@ def test_the_identity_follows_what_decides_the_instructions():
             _with(ZEN5, "flags\t\t: fpu sse2\n", "flags\t\t: fpu\n")]
     assert all(host.identity_of(t, "x86_64") == zen5 for t in same)
     # Another processor: a feature more or less (a VM's "AMD EPYC" of another generation), another
-    # family or model, vendor or architecture.
+    # family or model, vendor or architecture, or an implementation told to build for another one.
     other = [_with(ZEN5, " avx512f avx512bw", ""), _with(ZEN5, "avx512bw", "avx512bw avx512vnni"),
              _with(ZEN5, "cpu family\t: 26", "cpu family\t: 25"), _with(ZEN5, "model\t\t: 2", "model\t\t: 1"),
              _with(ZEN5, "AuthenticAMD", "GenuineIntel")]
+    targets = [{"CL_CONFIG_CPU_TARGET_ARCH": "core-avx2"}, {"CL_CONFIG_CPU_TARGET_ARCH": "corei7"},
+               {"POCL_LLVM_CPU_NAME": "znver3"}]
     found = {host.identity_of(t, "x86_64") for t in other} | {host.identity_of(ZEN5, "aarch64"), zen5}
-    assert len(found) == len(other) + 2
+    found |= {host.identity_of(ZEN5, "x86_64", t) for t in targets}
+    assert len(found) == len(other) + len(targets) + 2
+    assert host.identity_of(ZEN5, "x86_64", {"CL_CONFIG_CPU_TARGET_ARCH": ""}) == zen5  # set empty: unset
 
 
 def test_the_identity_without_a_cpuinfo_is_still_one(monkeypatch, tmp_path):
