@@ -78,3 +78,16 @@ def test_every_cache_of_a_built_program_and_the_probe_are_per_processor(context,
                      pyopencl.cache.get_cache_key(real, " ".join(options).encode(), program.text),
                      device.probe_key(real)))
     assert all(a != b for a, b in zip(*keys)), keys
+
+
+def test_a_process_told_to_build_for_another_processor_has_another_identity(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    code = "from algcl.program import host_define; print(host_define())"
+    env = {k: v for k, v in os.environ.items() if k not in host.TARGET_VARIABLES}
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
+                           env={**env, **extra}, check=True).stdout
+            for extra in ({}, {}, {"CL_CONFIG_CPU_TARGET_ARCH": "corei7"}, {"POCL_LLVM_CPU_NAME": "x86-64"})]
+    assert runs[0] == runs[1] and len(set(runs)) == 3
