@@ -18,14 +18,22 @@ import functools
 import hashlib
 import os
 import platform
+import re
 
 CPUINFO = "/proc/cpuinfo"
 # The variables that make an OpenCL implementation build for another processor than the host's:
 # Intel's CPU runtime's instruction set (corei7, core-avx2, skx, ...) and PoCL's target CPU (5.0+).
 TARGET_VARIABLES = ("CL_CONFIG_CPU_TARGET_ARCH", "POCL_LLVM_CPU_NAME")
-# The fields of /proc/cpuinfo's first processor that decide the instructions it runs.
+# The /proc/cpuinfo fields that decide the instructions a processor runs, the first of each name in
+# the file: x86's, ARM's, POWER's (cpu, revision; model and platform name the machine), s390x's
+# (features, facilities; `_S390_MACHINE` reads the machine type from the "processor N:" lines) and
+# RISC-V's.
 IDENTITY_FIELDS = ("vendor_id", "cpu family", "model", "model name", "flags", "Features", "CPU implementer",
-                   "CPU architecture", "CPU variant", "CPU part", "isa")
+                   "CPU architecture", "CPU variant", "CPU part", "cpu", "revision", "platform", "features",
+                   "facilities", "machine", "isa", "uarch", "mvendorid", "marchid", "mimpid")
+# The fields whose words count as a set.
+SET_FIELDS = ("flags", "Features", "features", "facilities", "isa")
+_S390_MACHINE = re.compile(r"^processor \d+:.*\bmachine\s*=\s*(\w+)")
 
 
 def identity_of(cpuinfo: str, machine: str, targets: dict[str, str] | None = None) -> str:
@@ -41,13 +49,14 @@ def identity_of(cpuinfo: str, machine: str, targets: dict[str, str] | None = Non
     >>> identity_of("", "x86_64") == identity_of("", "x86_64", {"CL_CONFIG_CPU_TARGET_ARCH": "corei7"})
     False
     """
-    fields = {}
-    for line in cpuinfo.split("\n\n", 1)[0].splitlines():  # the first processor's block
-        name, sep, value = line.partition(":")
+    fields: dict[str, str] = {}
+    for line in cpuinfo.splitlines():
+        found = _S390_MACHINE.match(line)
+        name, sep, value = ("machine", "=", found.group(1)) if found else line.partition(":")
         name = name.strip()
         if sep and name in IDENTITY_FIELDS and name not in fields:
             words = value.split()
-            fields[name] = " ".join(sorted(words) if name in ("flags", "Features", "isa") else words)
+            fields[name] = " ".join(sorted(set(words)) if name in SET_FIELDS else words)
     targets = targets or {}
     text = "\n".join([machine, *(f"{k}={fields[k]}" for k in IDENTITY_FIELDS if k in fields),
                       *(f"{k}={targets[k]}" for k in TARGET_VARIABLES if targets.get(k))])

@@ -702,17 +702,21 @@ def _from_source(context, program: Program, options: list[str]):
 
 
 def _built_from_text(cl, context, text: str, options: list[str]):
-    """*text* built through pyopencl's cache of built programs; without it where the cache fails.
-    A binary in pyopencl's cache that the device refuses (``INVALID_BINARY``: another processor's,
-    another version of the implementation's) sends pyopencl (2026.1) down a path that reads
-    ``PYOPENCL_CACHE_FAILURE_FATAL`` from the environment without a default, a `KeyError` where it
-    is unset; the program is then built from its text alone."""
+    """*text* built through pyopencl's cache of built programs; without that cache where a binary
+    it holds is one the device refuses (another processor's, another version's). pyopencl (2026.1)
+    then raises the device's ``INVALID_BINARY`` where ``PYOPENCL_CACHE_FAILURE_FATAL`` is set, and
+    where it is unset a `KeyError` for it (its fallback reads the variable without a default); a
+    build from the text gives neither. The refused entry stays in pyopencl's cache: algcl's own
+    binary cache keeps the new build for later processes."""
     try:
         return cl.Program(context, text).build(options=options)
     except KeyError as exc:
         if exc.args != ("PYOPENCL_CACHE_FAILURE_FATAL",):
             raise
-        return cl.Program(context, text).build(options=options, cache_dir=False)
+    except cl.Error as exc:
+        if getattr(exc, "code", None) != cl.status_code.INVALID_BINARY:
+            raise
+    return cl.Program(context, text).build(options=options, cache_dir=False)
 
 
 def _from_binary(context, program: Program, options: list[str]):

@@ -3,6 +3,8 @@ probe's verdict: two processors whose instruction sets differ never share a bina
 
 import re
 
+import pytest
+
 import algcl
 from algcl import device, host
 from algcl import program as programs
@@ -91,3 +93,63 @@ def test_a_process_told_to_build_for_another_processor_has_another_identity(tmp_
                            env={**env, **extra}, check=True).stdout
             for extra in ({}, {}, {"CL_CONFIG_CPU_TARGET_ARCH": "corei7"}, {"POCL_LLVM_CPU_NAME": "x86-64"})]
     assert runs[0] == runs[1] and len(set(runs)) == 3
+
+
+POWER9 = """processor\t: 0
+cpu\t\t: POWER9 (architected), altivec supported
+clock\t\t: 2200.000000MHz
+revision\t: 2.2 (pvr 004e 1202)
+
+processor\t: 1
+cpu\t\t: POWER9 (architected), altivec supported
+clock\t\t: 2200.000000MHz
+revision\t: 2.2 (pvr 004e 1202)
+
+timebase\t: 512000000
+platform\t: pSeries
+model\t\t: IBM,9009-22A
+machine\t\t: CHRP IBM,9009-22A
+MMU\t\t: Radix
+"""
+
+Z15 = """vendor_id       : IBM/S390
+# processors    : 4
+bogomips per cpu: 3241.00
+max thread id   : 0
+features\t: esan3 zarch stfle msa ldisp eimm dfp edat etf3eh highgprs te vx vxd vxe gs vxe2 sort dflt sie
+facilities      : 0 1 2 3 4 6 7 8 9 10 12 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 30 31 32 33
+processor 0: version = FF,  identification = 0133E8,  machine = 8561
+processor 1: version = FF,  identification = 0233E8,  machine = 8561
+
+cpu number      : 0
+cpu MHz dynamic : 5200
+"""
+
+NEOVERSE_N1 = """processor\t: 0
+BogoMIPS\t: 243.75
+Features\t: fp asimd evtstrm aes pmull sha1 sha2 crc32 atomics fphp asimdhp cpuid asimdrdm lrcpc dcpop asimddp
+CPU implementer\t: 0x41
+CPU architecture: 8
+CPU variant\t: 0x3
+CPU part\t: 0xd0c
+CPU revision\t: 1
+"""
+
+
+@pytest.mark.parametrize("text, machine, other", [
+    (POWER9, "ppc64le", [("POWER9 (architected)", "POWER10 (architected)"),
+                         ("2.2 (pvr 004e 1202)", "1.0 (pvr 0080 0100)")]),
+    (Z15, "s390x", [("machine = 8561", "machine = 3931"), (" vxe2 sort", " vxe2 nnpa sort")]),
+    (NEOVERSE_N1, "aarch64", [("CPU part\t: 0xd0c", "CPU part\t: 0xd40"), (" asimddp", " asimddp sve")]),
+])
+def test_other_architectures_tell_their_processors_apart(text, machine, other):
+    """POWER (cpu, revision), s390x (the machine type, features) and ARM (part, features): another
+    processor of the architecture is another identity; clocks, BogoMIPS and a second processor's
+    identification are not part of it."""
+    base = host.identity_of(text, machine)
+    assert base != host.identity_of("", machine)
+    for old, new in other:
+        assert host.identity_of(_with(text, old, new), machine) != base, new
+    steady = text.replace("2200.000000MHz", "3000.000000MHz").replace("243.75", "250.00")
+    steady = steady.replace("0233E8", "0999E8").replace("5200", "4800")
+    assert host.identity_of(steady, machine) == base

@@ -229,3 +229,50 @@ def test_algcl_lanes_sets_the_default_width_or_is_refused(context, monkeypatch):
         monkeypatch.setenv("ALGCL_LANES", bad)
         with pytest.raises(AlgclError, match="ALGCL_LANES must be one of 1, 2, 4, 8, 16"):
             lanes_for(context, "float")
+
+
+class _Refusing:
+    """A stand-in for pyopencl whose cached build fails as *failure* says, and whose build without
+    the cache works."""
+
+    class Error(Exception):
+        def __init__(self, code):
+            super().__init__(f"code {code}")
+            self.code = code
+
+    class status_code:  # noqa: N801 - pyopencl's name
+        INVALID_BINARY = -42
+        BUILD_PROGRAM_FAILURE = -11
+
+    def __init__(self, failure):
+        self.failure, self.calls = failure, []
+        outer = self
+
+        class Program:
+            def __init__(self, context, text):
+                self.text = text
+
+            def build(self, options, cache_dir=None):
+                outer.calls.append(cache_dir)
+                if cache_dir is not False:
+                    raise outer.failure
+                return "built"
+
+        self.Program = Program
+
+
+@pytest.mark.parametrize("failure, recovered", [
+    (KeyError("PYOPENCL_CACHE_FAILURE_FATAL"), True),  # pyopencl's fallback, the variable unset
+    (_Refusing.Error(_Refusing.status_code.INVALID_BINARY), True),  # the variable set
+    (KeyError("SOMETHING_ELSE"), False),
+    (_Refusing.Error(_Refusing.status_code.BUILD_PROGRAM_FAILURE), False),  # the text itself fails
+])
+def test_a_refused_cached_binary_is_built_from_the_text_and_nothing_else_is(failure, recovered):
+    cl = _Refusing(failure)
+    if recovered:
+        assert programs._built_from_text(cl, None, "text", []) == "built"
+        assert cl.calls == [None, False]
+    else:
+        with pytest.raises(type(failure)):
+            programs._built_from_text(cl, None, "text", [])
+        assert cl.calls == [None]
