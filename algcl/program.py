@@ -658,16 +658,18 @@ def build(context, program: Program):
     return _built[key][1]
 
 
-_build_counts = {"source": 0, "binary": 0, "binary_failed": 0}
+_build_counts = {"source": 0, "binary": 0, "binary_failed": 0, "source_uncached": 0}
 
 
 def build_counts() -> dict[str, int]:
     """How this process's `build` calls got their programs: "source" (built from the text),
     "binary" (loaded from algcl's binary cache) and "binary_failed" (a cached binary that the
-    device refused, the source built instead). A program found in memory counts in none.
+    device refused, the source built instead); "source_uncached" counts the source builds among
+    them that went round pyopencl's cache (`_built_from_text`). A program found in memory counts in
+    none.
 
     >>> sorted(build_counts())
-    ['binary', 'binary_failed', 'source']
+    ['binary', 'binary_failed', 'source', 'source_uncached']
     """
     return dict(_build_counts)
 
@@ -702,12 +704,20 @@ def _from_source(context, program: Program, options: list[str]):
 
 
 def _built_from_text(cl, context, text: str, options: list[str]):
-    """*text* built through pyopencl's cache of built programs; without that cache where a binary
-    it holds is one the device refuses (another processor's, another version's). pyopencl (2026.1)
-    then raises the device's ``INVALID_BINARY`` where ``PYOPENCL_CACHE_FAILURE_FATAL`` is set, and
-    where it is unset a `KeyError` for it (its fallback reads the variable without a default); a
-    build from the text gives neither. The refused entry stays in pyopencl's cache: algcl's own
-    binary cache keeps the new build for later processes."""
+    """*text* built through pyopencl's cache of built programs, and without that cache where the
+    cache fails: a binary there that the device refuses (another processor's, another version's),
+    or a cache folder that cannot be used. A build from the text itself gives neither error below.
+    pyopencl (2026.1) reports such a failure as follows:
+
+    * ``PYOPENCL_CACHE_FAILURE_FATAL`` unset: a `KeyError` for it (its fallback reads the variable
+      without a default);
+    * set to an empty value: a warning, then its own build without the cache;
+    * set to anything else: the failure itself, the device's ``INVALID_BINARY`` for a refused
+      binary, which is built without the cache here too. A render needs a program, not the
+      cache, so algcl does not treat that failure as fatal.
+
+    A refused entry stays in pyopencl's cache. algcl's own binary cache keeps the new build for later
+    processes."""
     try:
         return cl.Program(context, text).build(options=options)
     except KeyError as exc:
@@ -716,6 +726,7 @@ def _built_from_text(cl, context, text: str, options: list[str]):
     except cl.Error as exc:
         if getattr(exc, "code", None) != cl.status_code.INVALID_BINARY:
             raise
+    _build_counts["source_uncached"] += 1
     return cl.Program(context, text).build(options=options, cache_dir=False)
 
 

@@ -194,7 +194,7 @@ def main() -> None:
             module = [sys.executable, "-m", "algcl.cli", *render[1:]]
             _wall(child, work)  # untimed: every cache warm, the miss folder's surface and probe too
             _wall(child, work, miss_env)
-            if args.processes_only:
+            if args.baseline:
                 for folder in (args.baseline, here):
                     _wall(module, folder)  # untimed: each checkout's binaries in the cache
             surf = None if args.no_surf or args.processes_only else _surf_tool(name, args.size, work,

@@ -56,7 +56,7 @@ def main() -> None:
           + " | ".join(f"{v} CPU ms" for v in VARIANTS)
           + " | per-ray / packet CPU | packet / predicted CPU | full (per-ray, packet) | "
           + " | ".join(f"predicted: {s}" for s in STAGES) + " |")
-    print("| --- " * (6 + 2 * len(VARIANTS) + len(STAGES)) + "|")
+    print("| --- " * (5 + 2 * len(VARIANTS) + len(STAGES)) + "|")
     for name in args.surfaces:
         scene = algcl.load(name)
         for options in VARIANTS.values():  # the builds and the first launches

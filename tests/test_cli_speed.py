@@ -75,7 +75,8 @@ def test_a_second_process_loads_the_program_binary(tmp_path):
     assert first["counts"]["source"] >= 1 and first["counts"]["binary"] == 0
     assert _binaries(tmp_path / "cache")
     second = _render(tmp_path, tmp_path / "cache")
-    assert second["counts"] == {"source": 0, "binary": second["counts"]["binary"], "binary_failed": 0}
+    assert second["counts"] == {"source": 0, "binary": second["counts"]["binary"], "binary_failed": 0,
+                                "source_uncached": 0}
     assert second["counts"]["binary"] >= 1
     assert second["hits"] == first["hits"]
 
@@ -115,8 +116,9 @@ def test_a_binary_pyopencl_s_cache_holds_that_the_device_refuses_falls_back_to_t
     junk = b"not an OpenCL binary " * 64
     for path in kept:
         path.write_bytes(junk)
+    assert first["counts"]["source_uncached"] == 0
     again = _render(tmp_path, tmp_path / "cache", **env)
-    assert again["counts"]["source"] >= 1
+    assert again["counts"]["source_uncached"] >= 1  # the junk was read, and refused
     assert again["hits"] == first["hits"]
 
 

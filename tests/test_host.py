@@ -57,7 +57,12 @@ def test_the_identity_without_a_cpuinfo_is_still_one(monkeypatch, tmp_path):
     monkeypatch.setattr(host, "CPUINFO", str(tmp_path / "none"))
     host.processor_identity.cache_clear()
     try:
-        assert re.fullmatch("[0-9a-f]{12}", host.processor_identity())
+        import os
+        import platform
+
+        targets = {k: os.environ.get(k, "") for k in host.TARGET_VARIABLES}
+        assert host.processor_identity() == host.identity_of(f"model name : {platform.processor()}",
+                                                             platform.machine(), targets)
     finally:
         host.processor_identity.cache_clear()
     assert re.fullmatch("[0-9a-f]{12}", host.identity_of("", "x86_64"))

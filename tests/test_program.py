@@ -267,7 +267,8 @@ class _Refusing:
     (KeyError("SOMETHING_ELSE"), False),
     (_Refusing.Error(_Refusing.status_code.BUILD_PROGRAM_FAILURE), False),  # the text itself fails
 ])
-def test_a_refused_cached_binary_is_built_from_the_text_and_nothing_else_is(failure, recovered):
+def test_a_refused_cached_binary_is_built_from_the_text_and_nothing_else_is(failure, recovered, monkeypatch):
+    monkeypatch.setattr(programs, "_build_counts", dict(programs._build_counts))
     cl = _Refusing(failure)
     if recovered:
         assert programs._built_from_text(cl, None, "text", []) == "built"
