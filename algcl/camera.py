@@ -39,12 +39,25 @@ class Camera:
     def forward(self) -> np.ndarray:
         """The unit vector along the view's centre ray."""
         f = np.subtract(self.R, self.E) if self.perspective else np.asarray(self.D, float)
-        return f / np.linalg.norm(f)
+        return f / length(f)
+
+
+def length(v) -> float:
+    """The Euclidean length of *v*; inf, without numpy's warning, where it overflows a double (the
+    callers refuse or replace a length that is not finite).
+
+    >>> length([3, 4]), length([1e200, 1e200])
+    (5.0, inf)
+    """
+    with np.errstate(over="ignore"):
+        return float(np.linalg.norm(v))
 
 
 def _unit(v, what: str) -> np.ndarray:
     v = np.asarray(v, dtype=float)
-    n = np.linalg.norm(v)
+    n = length(v)
+    if np.isfinite(v).all() and n == math.inf:
+        raise AlgclError(f"the camera's {what.split(' (')[0]} is too long: its length overflows a double")
     if not (n > 0 and math.isfinite(n)):
         raise AlgclError(f"the camera's {what} has no direction (it is zero or not finite)")
     return v / n
@@ -69,9 +82,9 @@ def look_at(eye: ArrayLike, look: ArrayLike, up: ArrayLike, fov: float, aspect: 
     f = _unit(look - eye, "view direction (eye and look are the same point)")
     up = _unit(up, "up vector")
     v = up - f * (up @ f)
-    if np.linalg.norm(v) < 1e-9:
+    if length(v) < 1e-9:
         raise AlgclError("the camera's up vector is parallel to its view direction")
-    v /= np.linalg.norm(v)
+    v /= length(v)
     right = np.cross(f, v)
     _check_fov(fov)
     if projection not in ("perspective", "parallel"):
@@ -80,7 +93,7 @@ def look_at(eye: ArrayLike, look: ArrayLike, up: ArrayLike, fov: float, aspect: 
     if projection == "perspective":
         R, h = eye + f, tangent
     else:
-        R, h = eye, half_height if half_height is not None else tangent * np.linalg.norm(look - eye)
+        R, h = eye, half_height if half_height is not None else tangent * length(look - eye)
     return Camera(_tuple(R), _tuple(right * h * aspect), _tuple(v * h), _tuple(eye), _tuple(f),
                   projection == "perspective", tuple(_tuple(r) for r in np.eye(3)))
 
@@ -99,7 +112,7 @@ def orthonormal_basis(vectors: ArrayLike, what: str) -> np.ndarray:
     for v in np.asarray(vectors, float):
         for b in out:
             v = v - (v @ b) * b
-        norm = np.linalg.norm(v)
+        norm = length(v)
         if not norm > 1e-9 * max(1.0, float(np.abs(vectors).max())):
             raise AlgclError(f"the {what} do not span a 3-flat (they are linearly dependent)")
         out.append(v / norm)
@@ -132,9 +145,9 @@ def explicit(R: ArrayLike, U: ArrayLike, V: ArrayLike, E: ArrayLike | None = Non
     if (E is None) == (D is None):
         raise AlgclError("the camera needs exactly one of E (perspective) and D (parallel)")
     for name, vec in (("U", U), ("V", V)):
-        if not np.linalg.norm(vec) > 0:
+        if not length(vec) > 0:
             raise AlgclError(f"the camera's {name} is zero")
-    if abs(U @ V) > 1e-9 * np.linalg.norm(U) * np.linalg.norm(V):
+    if abs(U @ V) > 1e-9 * length(U) * length(V):
         raise AlgclError("the camera's U and V must be orthogonal (U.V = %g)" % (U @ V))
     n = len(R)
     E_ = np.asarray(E if E is not None else np.zeros(n), float)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import Camera
+from .camera import Camera, length
 from .errors import AlgclError
 from .program import COARSE_STEP, TILES, group_items, kernel
 
@@ -79,7 +79,7 @@ def render_inputs(context, dtype, camera: Camera, clip_centre, clip_radius: floa
     # Depth mode maps the clip region's near and far side, seen from the camera, to white and black.
     eye = np.asarray(camera.E if camera.perspective else camera.R)
     forward = camera.forward()
-    along = float(np.linalg.norm(np.subtract(clip_centre, eye))) if camera.perspective else float(
+    along = length(np.subtract(clip_centre, eye)) if camera.perspective else float(
         np.subtract(clip_centre, eye) @ forward)
     material = shading.material() + [2 / width, 2 / height, along - clip_radius, along + clip_radius]
     # (OpenCL has no empty buffers: a scene without lights or planes passes one unused value.)

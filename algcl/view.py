@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .camera import Camera, embedded, explicit, framing_eye, look_at, orthonormal_basis
+from .camera import Camera, embedded, explicit, framing_eye, length, look_at, orthonormal_basis
 from .errors import AlgclError
 from .params import declared_defaults
 from .parse import SurfaceSource
@@ -131,7 +131,7 @@ class ViewSettings:
                                    (self.dimension,))
         except ValueError:
             return radius
-        diagonal = float(np.linalg.norm(half))
+        diagonal = float(length(half))
         return diagonal if math.isfinite(diagonal) and diagonal > 0 else radius
 
     def _vector(self, value, what: str) -> np.ndarray:
@@ -158,8 +158,8 @@ class ViewSettings:
         if lights is None:
             # A key light above-left of the viewer and a dimmer fill from the right.
             f = camera.forward()
-            up = np.asarray(camera.V) / np.linalg.norm(camera.V)
-            right = np.asarray(camera.U) / np.linalg.norm(camera.U)
+            up = np.asarray(camera.V) / length(camera.V)
+            right = np.asarray(camera.U) / length(camera.U)
             return [(-f + 0.9 * up - 0.6 * right, (0.8,) * 3), (-f - 0.2 * up + 1.0 * right, (0.35,) * 3)], []
         if isinstance(lights, (str, bytes, dict)) or not hasattr(lights, "__len__"):
             raise AlgclError(f"lights must be a list of lights, not {lights!r}")

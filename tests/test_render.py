@@ -173,6 +173,9 @@ def test_failed_write_leaves_nothing(sphere, tmp_path):
 @pytest.mark.parametrize("overrides, words", [
     ({"eye": (0, 0, 0), "look": (0, 0, 0)}, "same point"),
     ({"eye": (0, 0, 5), "up": (0, 0, 1)}, "parallel"),
+    ({"eye": (1e200, 0, 0)}, "view direction is too long: its length overflows a double"),
+    ({"eye": (1e160, 1e160, 1e160)}, "view direction is too long"),
+    ({"up": (1e300, 1e300, 0)}, "up vector is too long"),
     ({"clip": 0}, "clip radius"),
     ({"fov": 180}, "field of view"),
     ({"params": {"nope": 1}}, "unknown parameter 'nope'"),
@@ -188,6 +191,22 @@ def test_failed_write_leaves_nothing(sphere, tmp_path):
 def test_bad_render_settings_are_clear_errors(sphere, overrides, words):
     with pytest.raises(AlgclError, match=words):
         sphere.render(8, 8, **overrides)
+
+
+@pytest.mark.parametrize("overrides", [{"look": (1e300, 0, 0)}, {"clip_shape": "box", "box": (1e200,) * 3},
+                                       {"eye": (1e150, 0, 0), "look": (1e150, 1, 0)}])
+def test_huge_finite_view_settings_render_without_numpy_s_warnings(sphere, overrides):
+    """Lengths that overflow a double are refused or replaced by algcl's own rules, never reported as
+    numpy's overflow warning."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        try:
+            image = sphere.render(8, 8, **overrides)
+        except AlgclError:
+            return
+    assert not np.isnan(image.rgba).any()
 
 
 @pytest.mark.parametrize("size", [(0, 8), (8, -1), (2.5, 8)])
