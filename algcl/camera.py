@@ -53,13 +53,16 @@ def length(v) -> float:
         return float(np.linalg.norm(v))
 
 
-def _unit(v, what: str) -> np.ndarray:
+def _unit(v, what: str, zero: str = "") -> np.ndarray:
+    """*v* over its length; an error naming *what* (and *zero*, what a zero vector means) where it has
+    no direction or its length overflows a double."""
     v = np.asarray(v, dtype=float)
     n = length(v)
     if np.isfinite(v).all() and n == math.inf:
-        raise AlgclError(f"the camera's {what.split(' (')[0]} is too long: its length overflows a double")
+        raise AlgclError(f"the camera's {what} is too long: its length overflows a double")
     if not (n > 0 and math.isfinite(n)):
-        raise AlgclError(f"the camera's {what} has no direction (it is zero or not finite)")
+        named = f"{what} ({zero})" if zero else what
+        raise AlgclError(f"the camera's {named} has no direction (it is zero or not finite)")
     return v / n
 
 
@@ -79,7 +82,7 @@ def look_at(eye: ArrayLike, look: ArrayLike, up: ArrayLike, fov: float, aspect: 
         if not np.isfinite(np.asarray(value, float)).all():
             shown = ", ".join(f"{x:g}" for x in np.ravel(np.asarray(value, float)))
             raise AlgclError(f"the camera's {what} must be finite, not ({shown})")
-    f = _unit(look - eye, "view direction (eye and look are the same point)")
+    f = _unit(look - eye, "view direction", "eye and look are the same point")
     up = _unit(up, "up vector")
     v = up - f * (up @ f)
     if length(v) < 1e-9:

@@ -131,7 +131,7 @@ class ViewSettings:
                                    (self.dimension,))
         except ValueError:
             return radius
-        diagonal = float(length(half))
+        diagonal = length(half)
         return diagonal if math.isfinite(diagonal) and diagonal > 0 else radius
 
     def _vector(self, value, what: str) -> np.ndarray:

@@ -204,25 +204,23 @@ def main() -> None:
                 surf = None
             times: dict[str, list[float]] = {s: [] for s in STAGES}
             for _ in range(args.runs):
-                if args.processes_only:
-                    times["baseline process"].append(_wall(module, args.baseline)[0])
-                    times["python -m algcl.cli process (hit)"].append(_wall(module, here)[0])
-                    continue
-                times["python start"].append(_wall([sys.executable, "-c", "pass"], work)[0])
-                report = json.loads(_wall(child, work)[1].splitlines()[-1])
-                if report["counts"]["binary"] < 1 or report["counts"]["source"] or report["sympy"]:
-                    raise SystemExit(f"{name}: the warm child built from source or imported SymPy: {report}")
-                for stage, seconds in report["t"].items():
-                    key = "build (binary cache hit)" if stage == "build" else stage
-                    times.setdefault(key, []).append(seconds)
-                _clear_binaries(miss_cache)
-                missed = json.loads(_wall(child, work, miss_env)[1].splitlines()[-1])
-                times["build (miss: source)"].append(missed["t"]["build"])
-                times["algcl render process (hit)"].append(_wall(render, work)[0])
-                _clear_binaries(miss_cache)
-                times["algcl render process (miss)"].append(_wall(render, work, miss_env)[0])
-                times["algcl render process (hit), PPM"].append(_wall(ppm, work)[0])
-                times["stack floor process"].append(_wall([sys.executable, "-c", FLOOR], work)[0])
+                if not args.processes_only:
+                    times["python start"].append(_wall([sys.executable, "-c", "pass"], work)[0])
+                    report = json.loads(_wall(child, work)[1].splitlines()[-1])
+                    if report["counts"]["binary"] < 1 or report["counts"]["source"] or report["sympy"]:
+                        raise SystemExit(f"{name}: the warm child built from source or imported SymPy: "
+                                         f"{report}")
+                    for stage, seconds in report["t"].items():
+                        key = "build (binary cache hit)" if stage == "build" else stage
+                        times.setdefault(key, []).append(seconds)
+                    _clear_binaries(miss_cache)
+                    missed = json.loads(_wall(child, work, miss_env)[1].splitlines()[-1])
+                    times["build (miss: source)"].append(missed["t"]["build"])
+                    times["algcl render process (hit)"].append(_wall(render, work)[0])
+                    _clear_binaries(miss_cache)
+                    times["algcl render process (miss)"].append(_wall(render, work, miss_env)[0])
+                    times["algcl render process (hit), PPM"].append(_wall(ppm, work)[0])
+                    times["stack floor process"].append(_wall([sys.executable, "-c", FLOOR], work)[0])
                 if args.baseline:
                     times["baseline process"].append(_wall(module, args.baseline)[0])
                     times["python -m algcl.cli process (hit)"].append(_wall(module, here)[0])
