@@ -193,8 +193,14 @@ def test_bad_render_settings_are_clear_errors(sphere, overrides, words):
         sphere.render(8, 8, **overrides)
 
 
-@pytest.mark.parametrize("overrides", [{"look": (1e300, 0, 0)}, {"clip_shape": "box", "box": (1e200,) * 3},
-                                       {"eye": (1e150, 0, 0), "look": (1e150, 1, 0)}])
+HUGE_VIEWS = [{"look": (1e300, 0, 0)}, {"clip_shape": "box", "box": (1e200,) * 3},
+              {"eye": (1e150, 0, 0), "look": (1e150, 1, 0)}] + [
+    {name: tuple(sign * size * np.array(axes))} for name, axes in
+    (("eye", (1, -1, 1)), ("look", (0, 1, 1)), ("up", (1, 1, 0)), ("center", (1, 0, 0)))
+    for size in (1e155, 1e200, 1.7e308) for sign in (1, -1)]
+
+
+@pytest.mark.parametrize("overrides", HUGE_VIEWS)
 def test_huge_finite_view_settings_render_without_numpy_s_warnings(sphere, overrides):
     """Lengths that overflow a double are refused or replaced by algcl's own rules, never reported as
     numpy's overflow warning."""
