@@ -596,15 +596,24 @@ def run() -> None:
     for the thread). A render without ``--device`` lists only the platforms its default device
     needs (`algcl.device.default_only`). Where ``algcl serve`` runs with this environment's settings,
     a render is sent to it instead (`algcl.server`), and this process loads neither numpy nor
-    pyopencl."""
+    pyopencl; where none runs, a render that succeeds starts one for the next
+    (`algcl.server.start_in_background`)."""
     import threading
 
     global _own_process
     _own_process = True
-    from .server import forward
+    from .server import auto_idle_seconds, forward, start_in_background
 
+    environ = dict(os.environ)  # as the command found it: the settings a server for it must have
+    try:
+        auto_idle_seconds(environ)
+    except AlgclError as exc:
+        print(f"algcl: error: {exc}", file=sys.stderr)
+        sys.exit(1)
     served = forward(sys.argv[1:])  # a server for this environment's settings runs the command
     status = main() if served is None else served
+    if served is None and status == 0:
+        start_in_background(sys.argv[1:], environ)
     try:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -17,7 +17,19 @@ not answer (then it says nothing either, since a served command and its own are 
 keeps a command in its own process. A served render shows no progress bar, and Ctrl-C ends the
 client only: the server finishes the render it was sent. What the server cannot see change (an
 upgraded numpy, pyopencl or OpenCL implementation) needs ``algcl serve --stop`` and a new server;
-algcl's own files and the OpenCL loader's folder are watched (`WATCHED`).
+algcl's own files (its modules, kernels and shipped surfaces) and the OpenCL loader's folder are
+watched (`watched_folders`).
+
+A render that ran in its own process and succeeded starts a server in the background for the next
+ones (`start_in_background`), as sccache's or Gradle's client starts their daemon: the next `algcl
+render` with the same settings is then served. It starts after the render's output is written, so
+the render itself waits for nothing; it is detached (its own session, no terminal, no inherited
+files: a caller that reads the render's output through pipes is not kept waiting), runs in ``/``,
+logs to the socket's name with ``.log``, and ends after ``ALGCL_SERVER_IDLE`` seconds without a
+request (`AUTO_IDLE_SECONDS` by default). None starts where `MAX_STARTED_SERVERS` of the user's
+already run. ``ALGCL_SERVER_IDLE=0`` starts none; ``ALGCL_NO_SERVER=1``
+neither uses nor starts one. A server binds its socket before it loads numpy and the device, so a
+render that comes while it loads waits for it (at most `ACK_SECONDS`) instead of starting another.
 
 The socket lives in a folder of the user's own under $XDG_RUNTIME_DIR, else $TMPDIR or /tmp, mode
 0700, which the client and the server refuse where it is a link, another user owns it or others may
@@ -49,24 +61,30 @@ from .version import __version__
 SETTINGS_PREFIXES = ("ALGCL_", "PYOPENCL_", "POCL_", "OCL_", "OPENCL_", "CL_CONFIG_", "DPCPP_", "CUDA_",
                      "OPENBLAS_", "OMP_", "TMPDIR", "HOME", "XDG_CACHE_HOME", "LD_LIBRARY_PATH", "LD_PRELOAD",
                      "PYTHONPATH", "PYTHONHOME")
-# Files whose change a server cannot see: algcl's own (an editable install's edits) and the OpenCL
-# loader's folder of implementations. Their modification times go into the socket's name too; an
-# upgrade of numpy, pyopencl or an OpenCL implementation needs `algcl serve --stop` and a new server.
-WATCHED = (Path(__file__).resolve().parent, Path("/etc/OpenCL/vendors"))
+# Settings of the server itself, not of the commands it runs: not in the socket's name.
+SERVER_SETTINGS = ("ALGCL_NO_SERVER", "ALGCL_SERVER_IDLE")
 ACK = b"ok\n"  # the server's word that it has read a request and will answer it
 ACK_SECONDS = 5.0  # a client waits this long for it, then runs the command itself (a busy or stopped server)
 SERVED_COMMANDS = ("render",)
-IDLE_SECONDS = 600.0
+IDLE_SECONDS = 600.0  # `algcl serve`'s default
+AUTO_IDLE_SECONDS = 600.0  # a server started by a render: ALGCL_SERVER_IDLE's default
+# A render starts no server where this many of the user's already run (each holds its libraries and
+# device, 0.3-0.4 GB of memory with Intel's CPU runtime): settings that change from render to render
+# (a sweep over OpenCL implementations) do not leave a server each.
+MAX_STARTED_SERVERS = 2
+MAX_LOG_BYTES = 1 << 20  # a server's log, appended to by each server of its settings, starts again past this
 # Unix sockets and user ids: where either is missing (Windows), every command runs in its own process.
 SUPPORTED = hasattr(socket, "AF_UNIX") and hasattr(os, "getuid")
 MAX_REQUEST_BYTES = 1 << 20
 MAX_SOCKET_PATH = 100  # bytes: Unix sockets' paths end at 104-108 bytes, by system
 
 
-def _folder() -> Path:
-    """The user's folder of sockets (`serve` makes it, mode 0700): under $XDG_RUNTIME_DIR where set,
-    else under $TMPDIR or /tmp (not `tempfile.gettempdir`, which writes a file to choose)."""
-    root = os.environ.get("XDG_RUNTIME_DIR") or os.environ.get("TMPDIR") or "/tmp"
+def _folder(environ: dict | None = None) -> Path:
+    """The user's folder of sockets (`serve` makes it, mode 0700) for a process with the environment
+    *environ* (default: this one's): under $XDG_RUNTIME_DIR where set, else under $TMPDIR or /tmp
+    (not `tempfile.gettempdir`, which writes a file to choose)."""
+    environ = os.environ if environ is None else environ
+    root = environ.get("XDG_RUNTIME_DIR") or environ.get("TMPDIR") or "/tmp"
     return Path(root) / f"algcl-{os.getuid()}"
 
 
@@ -81,20 +99,40 @@ def _folder_is_private(folder: Path) -> bool:
     return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and info.st_mode & 0o077 == 0
 
 
+def watched_folders() -> tuple[Path, ...]:
+    """The folders whose files' change a server cannot see, so that their modification times go
+    into the socket's name: algcl's modules, its kernels and shipped surfaces (inside the package
+    where installed, its siblings in a checkout: `algcl/__init__.py`) and the OpenCL loader's folder
+    of implementations."""
+    package = Path(__file__).resolve().parent
+    data = [package / name if (package / name).is_dir() else package.parent / name
+            for name in ("kernels", "surfaces")]
+    return (package, *data, Path("/etc/OpenCL/vendors"))
+
+
+def _modification_times(folder: Path) -> list:
+    """The names and modification times of the files in *folder* (not in its subfolders: bytecode
+    caches change as modules are first imported)."""
+    try:
+        with os.scandir(folder) as entries:
+            return sorted((e.name, e.stat().st_mtime_ns) for e in entries if e.is_file())
+    except OSError:
+        return [(str(folder), None)]
+
+
 def socket_path(environ: dict | None = None) -> Path:
     """Where the server for a process with these settings (default: this process's environment)
-    listens: the hash of algcl's version and folder, the Python, and `SETTINGS_PREFIXES`' values."""
+    listens: the hash of algcl's version and folder, the Python, `SETTINGS_PREFIXES`' values and
+    the modification times of `watched_folders`' files."""
     environ = os.environ if environ is None else environ
     settings = sorted((k, v) for k, v in environ.items()
-                      if k.startswith(SETTINGS_PREFIXES) and k != "ALGCL_NO_SERVER")
-    times = []
-    for folder in WATCHED:
-        try:
-            times += sorted((p.name, p.stat().st_mtime_ns) for p in folder.iterdir())
-        except OSError:
-            times.append((str(folder), None))
-    key = json.dumps([__version__, str(Path(__file__).resolve().parent), sys.executable, settings, times])
-    return _folder() / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.sock"
+                      if k.startswith(SETTINGS_PREFIXES) and k not in SERVER_SETTINGS)
+    times = [_modification_times(folder) for folder in watched_folders()]
+    # The Python: its environment (a venv's prefix) and its interpreter, whichever name ran it (a
+    # console script's python3 and `python -m`'s python are the same one).
+    python = [sys.prefix, os.path.realpath(sys.executable)]
+    key = json.dumps([__version__, str(Path(__file__).resolve().parent), python, settings, times])
+    return _folder(environ) / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.sock"
 
 
 def _send(path: Path, request: dict) -> dict:
@@ -139,7 +177,9 @@ def forward(argv: list[str]) -> int | None:
         path = socket_path()
         if not path.exists() or not _folder_is_private(path.parent):
             return None
-        reply = _send(path, {"argv": argv, "cwd": os.getcwd()})
+        umask = os.umask(0o077)  # reading the umask means setting it; put it straight back
+        os.umask(umask)
+        reply = _send(path, {"argv": argv, "cwd": os.getcwd(), "umask": umask})
         status, out, err = int(reply["status"]), str(reply["stdout"]), str(reply["stderr"])
     except (OSError, ValueError, KeyError, TypeError):
         return None
@@ -157,15 +197,17 @@ def _serve_one(main, request: dict) -> dict:
     out, err = io.StringIO(), io.StringIO()
     home = os.getcwd()
     try:
-        argv, cwd = request["argv"], request["cwd"]
-        if not (isinstance(argv, list) and all(isinstance(a, str) for a in argv) and isinstance(cwd, str)):
-            raise TypeError("a request is {'argv': [str, ...], 'cwd': str}")
+        argv, cwd, umask = request["argv"], request["cwd"], request.get("umask", 0o022)
+        if not (isinstance(argv, list) and all(isinstance(a, str) for a in argv) and isinstance(cwd, str)
+                and type(umask) is int and 0 <= umask <= 0o777):
+            raise TypeError("a request is {'argv': [str, ...], 'cwd': str, 'umask': 0-0o777}")
         if not argv or argv[0] not in SERVED_COMMANDS:
             raise ValueError(f"only {', '.join(SERVED_COMMANDS)} is served, not {argv[:1]}")
         os.chdir(cwd)
     except (OSError, KeyError, TypeError, ValueError) as exc:
         print(f"algcl: error: the server could not run the request: {exc}", file=err)
         return {"status": 1, "stdout": "", "stderr": err.getvalue()}
+    own_umask = os.umask(umask)  # the client's: the files it writes get the modes its own process gives
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
@@ -181,6 +223,7 @@ def _serve_one(main, request: dict) -> dict:
                 status = 1
     finally:
         os.chdir(home)
+        os.umask(own_umask)
     return {"status": status, "stdout": out.getvalue(), "stderr": err.getvalue()}
 
 
@@ -204,34 +247,29 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
     log = sys.stderr if log is None else log
     if not SUPPORTED:
         raise AlgclError("algcl serve needs Unix sockets, which this system lacks")
-    folder = _folder()
-    try:
-        folder.mkdir(mode=0o700, exist_ok=True)
-    except OSError as exc:
-        raise AlgclError(f"cannot make the server's folder {folder}: {exc.strerror}") from None
-    if not _folder_is_private(folder):
-        raise AlgclError(f"{folder} is not a folder of this user's own with mode 0700: no server there")
+    _make_folder()
     path = socket_path()
     if len(os.fsencode(path)) > MAX_SOCKET_PATH:
         raise AlgclError(f"the socket's path {path} is longer than {MAX_SOCKET_PATH} bytes: set TMPDIR or "
                          "XDG_RUNTIME_DIR to a shorter folder")
-    if path.exists():
-        if _alive(path):
-            raise AlgclError(f"a server for these settings already runs ({path}); "
-                             "`algcl serve --stop` ends it")
-        path.unlink()  # a server that died without removing it
-    _warm()
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-        try:
-            s.bind(str(path))
-        except OSError as exc:
-            raise AlgclError(f"cannot listen at {path}: {exc.strerror}") from None
+        with _locked(path):  # two servers starting at once: one takes the socket, the other is refused
+            if path.exists():
+                if _alive(path):
+                    raise AlgclError(f"a server for these settings already runs ({path}); "
+                                     "`algcl serve --stop` ends it")
+                path.unlink()  # a server that died without removing it
+            try:
+                s.bind(str(path))
+            except OSError as exc:
+                raise AlgclError(f"cannot listen at {path}: {exc.strerror}") from None
+            s.listen(16)  # a client that comes while the server loads waits (ACK_SECONDS at most)
         own = path.stat().st_ino
         try:
-            s.listen(16)
+            _warm()
             s.settimeout(idle)
-            print(f"algcl: serving render at {path} until {idle:g} s pass without a request", file=log,
-                  flush=True)
+            print(f"algcl: serving render at {path} until {idle:g} s pass without a request "
+                  f"(process {os.getpid()})", file=log, flush=True)
             while True:
                 try:
                     conn, _ = s.accept()
@@ -247,6 +285,40 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
             with contextlib.suppress(OSError):
                 if path.stat().st_ino == own:  # not a later server's
                     path.unlink()
+
+
+def _make_folder(environ: dict | None = None) -> Path:
+    """The user's folder of sockets (`_folder`), made where missing; an `AlgclError` where it cannot
+    be, or is not private (`_folder_is_private`)."""
+    from .errors import AlgclError
+
+    folder = _folder(environ)
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+    except OSError as exc:
+        raise AlgclError(f"cannot make the server's folder {folder}: {exc.strerror}") from None
+    if not _folder_is_private(folder):
+        raise AlgclError(f"{folder} is not a folder of this user's own with mode 0700: no server there")
+    return folder
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """Hold an exclusive lock on *path*'s lock file (beside it, ``.lock``) for the block."""
+    import fcntl
+
+    from .errors import AlgclError
+
+    lock = path.with_suffix(".lock")
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError as exc:
+        raise AlgclError(f"cannot open the server's lock file {lock}: {exc.strerror}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing the file releases the lock
 
 
 def _answer(main, conn: socket.socket, log) -> bool:
@@ -290,5 +362,81 @@ def stop() -> bool:
     except (OSError, ValueError):
         with contextlib.suppress(OSError):
             path.unlink()
+        return False
+    return True
+
+
+def auto_idle_seconds(environ: dict | None = None) -> float:
+    """How long a server that a render starts waits for a request (``ALGCL_SERVER_IDLE``, seconds;
+    default `AUTO_IDLE_SECONDS`); 0 where none is to be started. An `AlgclError` names a value that
+    is not a number of seconds, zero or more.
+
+    >>> auto_idle_seconds({"ALGCL_SERVER_IDLE": "30"}), auto_idle_seconds({})
+    (30.0, 600.0)
+    """
+    import math
+
+    from .errors import AlgclError
+
+    environ = os.environ if environ is None else environ
+    text = environ.get("ALGCL_SERVER_IDLE", "").strip()
+    if not text:
+        return AUTO_IDLE_SECONDS
+    try:
+        seconds = float(text)
+    except ValueError:
+        seconds = math.nan
+    if not (math.isfinite(seconds) and seconds >= 0):
+        raise AlgclError(f"ALGCL_SERVER_IDLE must be a number of seconds, 0 or more (0: start no server), "
+                         f"not {text!r}")
+    return seconds
+
+
+def start_in_background(argv: list[str], environ: dict) -> bool:
+    """After the command *argv* ran in its own process and succeeded, with the environment *environ*
+    (the one it started with, before the command changed any of it): start a server for those
+    settings in the background, where *argv* is a command that is served, none listens, fewer than
+    `MAX_STARTED_SERVERS` of the user's others do, ``ALGCL_NO_SERVER`` is not set and
+    `auto_idle_seconds` is not 0. Whether one was started. Its output is appended to the socket's
+    name with ``.log``; nothing of this process's is passed to it (open
+    files, terminal, session, folder)."""
+    from .errors import AlgclError
+
+    if not (SUPPORTED and hasattr(os, "posix_spawn") and sys.executable):
+        return False
+    if not argv or argv[0] not in SERVED_COMMANDS:
+        return False
+    if environ.get("ALGCL_NO_SERVER", "0") not in ("", "0"):
+        return False
+    idle = auto_idle_seconds(environ)
+    if idle == 0:
+        return False
+    try:
+        folder = _make_folder(environ)
+        path = socket_path(environ)
+        if len(os.fsencode(path)) > MAX_SOCKET_PATH or (path.exists() and _alive(path)):
+            return False
+        if sum(_alive(other) for other in folder.glob("*.sock") if other != path) >= MAX_STARTED_SERVERS:
+            return False
+        # Appended to: two servers started at once (one refused) do not write over each other.
+        log = os.open(path.with_suffix(".log"), os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+        try:
+            if os.fstat(log).st_size > MAX_LOG_BYTES:
+                os.ftruncate(log, 0)
+            # The same algcl as this process's, wherever it was imported from (a checkout's root), in
+            # "/" (no folder of the caller's kept busy). posix_spawn, not subprocess: this process
+            # ends without waiting for it.
+            code = ("import os, sys; os.chdir('/'); sys.path.insert(0, sys.argv.pop(1)); "
+                    "from algcl.cli import run; run()")
+            os.posix_spawn(sys.executable,
+                           [sys.executable, "-c", code, str(Path(__file__).resolve().parent.parent),
+                            "serve", "--idle", repr(idle)], environ,
+                           file_actions=[(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
+                                         (os.POSIX_SPAWN_OPEN, 1, os.devnull, os.O_WRONLY, 0),
+                                         (os.POSIX_SPAWN_DUP2, log, 2)],
+                           setsid=True)
+        finally:
+            os.close(log)
+    except (OSError, AlgclError):  # the render is done; a server that cannot start changes nothing
         return False
     return True

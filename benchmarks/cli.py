@@ -17,7 +17,9 @@ Each round runs, for each surface, taking turns:
   binary cache emptied (miss: the source build, from PoCL's own cache); the first ``Scene.render``
   at the size (the kernel's first launch) and a second one; and ``Image.save`` as PNG;
 * the whole ``algcl render`` process, with the binary cache (hit) and without (miss), and with the
-  hit writing a binary PPM instead of the PNG (surf's own output format: no compression); with
+  hit writing a binary PPM instead of the PNG (surf's own output format: no compression), each in
+  its own process (ALGCL_NO_SERVER); the same command as a user runs it, served by the server that
+  the benchmark's first render started (`peers.start_server`, stopped at the end); with
   --baseline, the same command run by the algcl of another checkout (``python -m algcl.cli`` in
   that folder) on the same caches, and by this checkout's the same way (``python -m``), one after
   the other in each round, with the median of the rounds' ratios (``/ baseline``); with
@@ -36,6 +38,7 @@ Every child runs with bytecode caching on (PYTHONDONTWRITEBYTECODE removed), as 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -90,9 +93,10 @@ print(json.dumps({"t": t, "counts": build_counts(), "sympy": "sympy" in sys.modu
 STAGES = ["python start", "import algcl", "pyopencl + device", "load surface", "build (binary cache hit)",
           "build (miss: source)", "first frame", "first frame, kernel", "later frame", "later frame, kernel",
           "write PNG", "stages in all (child)", "algcl render process (hit)", "algcl render process (miss)",
-          "algcl render process (hit), PPM", "python -m algcl.cli process (hit)", "baseline process",
-          "stack floor process", "surf process", "algcl render (hit) / surf", "algcl render PPM / surf",
-          "stack floor / surf", "python -m algcl.cli / baseline"]
+          "algcl render process (hit), PPM", "algcl render process, served",
+          "python -m algcl.cli process (hit)", "baseline process", "stack floor process", "surf process",
+          "algcl render (hit) / surf", "algcl render PPM / surf", "stack floor / surf",
+          "algcl render served / surf", "python -m algcl.cli / baseline"]
 # The least any process on algcl's stack takes: Python, the three libraries the design fixes
 # (numpy, pyopencl, OpenImageIO) imported and the OpenCL platforms listed, nothing rendered.
 FLOOR = "import numpy, pyopencl, OpenImageIO; pyopencl.get_platforms()"
@@ -100,9 +104,10 @@ FLOOR = "import numpy, pyopencl, OpenImageIO; pyopencl.get_platforms()"
 
 def _environment(**extra: str) -> dict[str, str]:
     """The children's environment: this one's, with bytecode caching on (as a user's Python has it;
-    PYTHONDONTWRITEBYTECODE would make every child compile algcl's modules again) and *extra*."""
+    PYTHONDONTWRITEBYTECODE would make every child compile algcl's modules again), every command in
+    its own process (ALGCL_NO_SERVER: neither served nor starting a server) and *extra*."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    return {**env, **extra}
+    return {**env, "ALGCL_NO_SERVER": "1", **extra}
 
 
 def _wall(command: list[str], cwd: str, env: dict | None = None) -> tuple[float, str]:
@@ -179,7 +184,12 @@ def main() -> None:
           "rounds (wall-clock seconds)")
     size = f"{args.size}x{args.size}"
     started, rows = time.strftime("%Y-%m-%d %H:%M"), []
-    with tempfile.TemporaryDirectory(prefix="algcl-cli-") as work:
+    with tempfile.TemporaryDirectory(prefix="algcl-cli-") as work, contextlib.ExitStack() as stack:
+        if not args.processes_only:  # the server a user's first render starts, for the served rows
+            sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+            import peers
+
+            stack.callback(peers.start_server(cli, work)[1])
         miss_cache = os.path.join(work, "cache")
         miss_env = _environment(ALGCL_CACHE_DIR=miss_cache)
         for name in args.surfaces:
@@ -220,6 +230,8 @@ def main() -> None:
                     _clear_binaries(miss_cache)
                     times["algcl render process (miss)"].append(_wall(render, work, miss_env)[0])
                     times["algcl render process (hit), PPM"].append(_wall(ppm, work)[0])
+                    served = _wall(render, work, _environment(ALGCL_NO_SERVER="0"))[0]
+                    times["algcl render process, served"].append(served)
                     times["stack floor process"].append(_wall([sys.executable, "-c", FLOOR], work)[0])
                 if args.baseline:
                     times["baseline process"].append(_wall(module, args.baseline)[0])
@@ -233,6 +245,7 @@ def main() -> None:
             if "surf process" in medians:
                 for ratio, stage in (("algcl render (hit) / surf", "algcl render process (hit)"),
                                      ("algcl render PPM / surf", "algcl render process (hit), PPM"),
+                                     ("algcl render served / surf", "algcl render process, served"),
                                      ("stack floor / surf", "stack floor process")):
                     medians[ratio] = medians[stage] / medians["surf process"]
             for stage in [s for s in STAGES if s in medians] + [s for s in medians if s not in STAGES]:

@@ -10,8 +10,9 @@ Each surface is drawn by
   timed around the call on a warm program (built by a first, untimed render); and, for fairness,
   the command line ``algcl render NAME --size WxH -o out.png`` timed as a process (Python start,
   imports, the cached compile and PoCL build, the render and the PNG: algcl-cli, with
-  ALGCL_NO_SERVER set), and the same command sent to an ``algcl serve`` that the benchmark starts
-  first (algcl-served: the client's whole process);
+  ALGCL_NO_SERVER set), and the same command as a user runs it, served by the server that an
+  earlier render started (`algcl.server.start_in_background`; algcl-served: the client's whole
+  process; the benchmark's first, untimed render starts it, and the benchmark stops it at the end);
 * povray: POV-Ray's ``polynomial`` object with P's exact coefficients (printed from
   `CompiledSurface.exact_polynomial` as doubles), ``clipped_by`` and ``bounded_by`` algcl's clip
   sphere, algcl's camera written as POV's location, direction, right and up vectors (so the picture
@@ -45,6 +46,7 @@ reference does not have, cyan: a hit missed) go to --images, with a contact shee
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import platform
@@ -255,6 +257,27 @@ def timed(command: list[str], cwd: str, env: dict | None = None) -> float:
     return elapsed
 
 
+def start_server(cli: str, work: str, idle: float = 3600) -> tuple[dict, object]:
+    """Start the server a render in its own process starts, as a user's first `algcl render` does
+    (one untimed 8x8 render, ALGCL_NO_SERVER unset), and wait until it listens: the environment of
+    the renders it serves, and a function that stops it."""
+    from algcl.server import socket_path
+
+    env = {k: v for k, v in os.environ.items() if k != "ALGCL_NO_SERVER"}
+    log = socket_path(env).with_suffix(".log")
+    with contextlib.suppress(OSError):
+        log.unlink()
+    timed([cli, "render", "sphere", "--size", "8x8", "-o", os.path.join(work, "start-server.png")], work,
+          {**env, "ALGCL_SERVER_IDLE": str(idle)})
+    deadline = time.monotonic() + 60
+    while not (log.exists() and "algcl: serving render at" in log.read_text()):
+        if time.monotonic() > deadline:
+            raise SystemExit(f"no server started by `algcl render` within 60 s (its log: {log}; none starts "
+                             "where ALGCL_SERVER_IDLE is 0 or two of the user's other servers run)")
+        time.sleep(0.05)
+    return env, lambda: subprocess.run([cli, "serve", "--stop"], capture_output=True, env=env)
+
+
 def peers_available() -> dict[str, str | None]:
     surf = next((shutil.which(b) for b in SURF_BINARIES if shutil.which(b)), None)
     return {"povray": shutil.which("povray"), "surf": surf}
@@ -315,10 +338,11 @@ class Surface:
         return time.perf_counter() - start, _rgb8(img), img.hits
 
     def algcl_cli(self, served: bool = False):
-        """The `algcl render` process: its own (ALGCL_NO_SERVER), or sent to `algcl serve`."""
+        """The `algcl render` process: its own (ALGCL_NO_SERVER), or served (`start_server`)."""
         out = os.path.join(self.work, f"{self.label}-algcl-{'served' if served else 'cli'}.png")
         name = os.path.abspath(self.name) if os.path.exists(self.name) else self.name
-        env = dict(os.environ) if served else {**os.environ, "ALGCL_NO_SERVER": "1"}
+        env = {k: v for k, v in os.environ.items() if k != "ALGCL_NO_SERVER"}
+        env = env if served else {**env, "ALGCL_NO_SERVER": "1"}
         seconds = timed([self.cli, "render", name, "--size", f"{self.size}x{self.size}", "-o", out],
                         self.work, env)
         rgb = read_png(out, 3)  # 8-bit sRGB without alpha: the hits are where it is not the background
@@ -399,7 +423,8 @@ def main() -> None:
           f"{dev.platform.name.strip()} {dev.driver_version}); {args.size}x{args.size}")
     print(f"# seconds per frame: median of {args.runs} alternating rounds of wall-clock time; a peer's "
           "time is its whole process (start, parse, render, write); algcl is Scene.render on a warm "
-          "program, algcl-cli the `algcl render` process, algcl-served that process sent to `algcl serve`")
+          "program, algcl-cli the `algcl render` process of its own, algcl-served that process served by "
+          "the server an earlier render started")
     print("# wrong: fraction of all pixels whose hit/miss differs from the reference, algcl in double "
           "precision with the descartes solver at tolerance 1e-14 (surf: P moved into surf's fixed "
           "camera frame, same rays)")
@@ -408,19 +433,16 @@ def main() -> None:
     print("| surface | degree | tool | s/frame (median) | min | max | algcl / tool | tool / algcl "
           "| algcl-cli / tool | algcl-served / tool | wrong pixels |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    server = None
+    stop = None
     if "algcl-served" in args.tools and shutil.which("algcl"):
-        # `algcl serve` for the algcl-served rounds, in this process's environment (the clients'),
-        # ended with the benchmark.
-        server = subprocess.Popen(["algcl", "serve", "--idle", "3600"], stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.PIPE, text=True)
-        server.stderr.readline()  # "algcl: serving render at ...": it listens
+        # The server a first render starts, for the algcl-served rounds, ended with the benchmark.
+        with tempfile.TemporaryDirectory(prefix="algcl-peers-") as work:
+            stop = start_server(shutil.which("algcl"), work)[1]
     try:
         measure(args, binaries, rows)
     finally:
-        if server is not None:
-            server.kill()
-            subprocess.run(["algcl", "serve", "--stop"], capture_output=True)
+        if stop is not None:
+            stop()
     print(f"# pictures in {args.images}: NAME-TOOL.png, NAME-TOOL-diff.png (red: extra hit, cyan: "
           "missed hit), NAME-sheet.png (reference, then the tools; their differences below)")
     if args.json:

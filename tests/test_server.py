@@ -21,7 +21,8 @@ def env(tmp_path):
     socket's path has ~100 characters at most), so the server is the test's own."""
     short = tempfile.mkdtemp(prefix="s", dir="/tmp")
     environ = {k: v for k, v in os.environ.items() if k not in ("ALGCL_NO_SERVER", "XDG_RUNTIME_DIR")}
-    yield {**environ, "ALGCL_CACHE_DIR": str(tmp_path / "cache"), "TMPDIR": short}
+    # A render in its own process starts no server here (ALGCL_SERVER_IDLE=0) unless a test says so.
+    yield {**environ, "ALGCL_CACHE_DIR": str(tmp_path / "cache"), "TMPDIR": short, "ALGCL_SERVER_IDLE": "0"}
     shutil.rmtree(short, ignore_errors=True)
 
 
@@ -200,3 +201,164 @@ def test_a_socket_path_too_long_is_refused_by_the_server_and_passed_over_by_clie
     assert refused.returncode == 1 and "longer than 100 bytes: set TMPDIR" in refused.stderr
     done = _algcl(["render", "sphere", "--size", "8x8", "-o", "s.png"], tmp_path, long_env)
     assert done.returncode == 0
+
+
+def _log_with(log, words: str, seconds: float = 120) -> str:
+    """The server's log once it holds *words* (waiting up to *seconds*)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        text = log.read_text() if log.exists() else ""
+        if words in text:
+            return text
+        time.sleep(0.05)
+    raise AssertionError(f"{log} never said {words!r}: {text!r}")
+
+
+def _ended(sock, seconds: float = 60) -> bool:
+    """Whether the server of *sock* ends (its socket removed) within *seconds*."""
+    deadline = time.monotonic() + seconds
+    while sock.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return not sock.exists()
+
+
+def test_a_render_in_its_own_process_starts_a_detached_server_that_serves_the_next(env, tmp_path):
+    import OpenImageIO as oiio
+
+    from algcl.server import socket_path
+
+    auto = {**env, "ALGCL_SERVER_IDLE": "120"}
+    sock = socket_path(auto)
+    log = sock.with_suffix(".log")
+    work = tmp_path / "work"
+    work.mkdir()
+    args = [sys.executable, "-m", "algcl.cli", "render", "sphere", "--size", "48x32"]
+    # Read through pipes, the render ends when its own process does: the server holds no end of them.
+    first = subprocess.Popen([*args, "-o", "own.png"], cwd=work, env=auto, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, umask=0o022)
+    out, err = first.communicate(timeout=300)
+    assert first.returncode == 0 and err.startswith("own.png: 48x32, "), err
+    text = _log_with(log, "algcl: serving render at")
+    pid = int(text.split("(process ")[1].split(")")[0])
+    try:
+        assert os.getsid(pid) == pid != os.getsid(0)  # a session of its own: no terminal, no job
+        if os.path.isdir(f"/proc/{pid}"):
+            assert os.readlink(f"/proc/{pid}/cwd") == "/"
+            fds = {int(fd): os.readlink(f"/proc/{pid}/fd/{fd}") for fd in os.listdir(f"/proc/{pid}/fd")}
+            assert fds[0] == fds[1] == os.devnull and fds[2] == str(log)
+        served = subprocess.run([sys.executable, "-X", "importtime", *args[1:], "-o", "served.png"], cwd=work,
+                                env=auto, capture_output=True, text=True, timeout=300, umask=0o027)
+        assert served.returncode == 0, served.stderr
+        _log_with(log, "algcl: served 'render sphere --size 48x32 -o served.png'")
+        imported = {line.split("|")[-1].strip() for line in served.stderr.splitlines()
+                    if line.startswith("import time:")}
+        assert imported and not imported & {"numpy", "pyopencl", "OpenImageIO"}
+        a, b = (oiio.ImageBuf(str(work / f"{n}.png")) for n in ("own", "served"))
+        assert (a.get_pixels(oiio.UINT8) == b.get_pixels(oiio.UINT8)).all()
+        # The client's umask, not the server's, gives the file its mode.
+        assert (work / "own.png").stat().st_mode & 0o777 == 0o644
+        assert (work / "served.png").stat().st_mode & 0o777 == 0o640
+        # A render the server serves starts no other.
+        again = _algcl(["render", "sphere", "--size", "8x8", "-o", "again.png"], work, auto)
+        assert again.returncode == 0
+        assert _log_with(log, "-o again.png").count("algcl: serving render at") == 1
+    finally:
+        _algcl(["serve", "--stop"], work, auto)
+    assert _ended(sock)
+
+
+def test_no_server_is_started_after_a_failure_or_where_the_settings_say_none(env, tmp_path):
+    from algcl.server import socket_path
+
+    sock = socket_path(env)
+    log = sock.with_suffix(".log")
+    cases = [(["render", "no-such-surface", "-o", "x.png"], {"ALGCL_SERVER_IDLE": "60"}, 1),
+             (["render", "sphere", "--size", "0x3", "-o", "x.png"], {"ALGCL_SERVER_IDLE": "60"}, 2),
+             (["surfaces"], {"ALGCL_SERVER_IDLE": "60"}, 0),
+             (["render", "sphere", "--size", "8x8", "-o", "a.png"], {"ALGCL_SERVER_IDLE": "0"}, 0),
+             (["render", "sphere", "--size", "8x8", "-o", "b.png"],
+              {"ALGCL_SERVER_IDLE": "60", "ALGCL_NO_SERVER": "1"}, 0)]
+    for argv, extra, status in cases:
+        done = _algcl(argv, tmp_path, env, **extra)
+        assert done.returncode == status, (argv, extra, done.stderr)
+        # The server would have been started, and its log opened, before the process ended.
+        assert not log.exists() and not sock.exists(), (argv, extra)
+    assert not (tmp_path / "x.png").exists()
+    for bad in ("x", "-1", "inf", "nan"):
+        done = _algcl(["render", "sphere", "--size", "8x8", "-o", "c.png"], tmp_path, env,
+                      ALGCL_SERVER_IDLE=bad)
+        assert done.returncode == 1 and done.stderr == (
+            f"algcl: error: ALGCL_SERVER_IDLE must be a number of seconds, 0 or more (0: start no server), "
+            f"not {bad!r}\n")
+    assert not (tmp_path / "c.png").exists() and not log.exists()
+
+
+def test_a_started_server_ends_after_its_idle_time(env, tmp_path):
+    from algcl.server import socket_path
+
+    sock = socket_path(env)
+    done = _algcl(["render", "sphere", "--size", "8x8", "-o", "a.png"], tmp_path, env,
+                  ALGCL_SERVER_IDLE="0.5")
+    assert done.returncode == 0
+    assert "until 0.5 s pass" in _log_with(sock.with_suffix(".log"), "algcl: idle: the server ends")
+    assert _ended(sock)
+
+
+def test_servers_started_at_once_leave_one_and_a_render_that_comes_while_it_loads_waits(env, tmp_path):
+    from algcl.server import socket_path
+
+    sock = socket_path(env)
+    command = [sys.executable, "-m", "algcl.cli", "serve", "--idle", "120"]
+    for _ in range(3):
+        procs = [subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True) for _ in range(2)]
+        try:
+            firsts = [p.stderr.readline() for p in procs]
+            serving = [p for p, line in zip(procs, firsts) if line.startswith("algcl: serving render at")]
+            refused = [p for p, line in zip(procs, firsts) if "already runs" in line]
+            assert len(serving) == len(refused) == 1, firsts
+            assert refused[0].wait(60) == 1
+            assert _algcl(["serve", "--stop"], tmp_path, env).returncode == 0
+            assert serving[0].wait(60) == 0 and not sock.exists()
+        finally:
+            for p in procs:
+                if p.poll() is None:
+                    p.kill()
+                p.wait(30)
+                p.stderr.close()
+    # The socket is there before numpy and the device are loaded: a render that finds it then waits.
+    proc = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        while not sock.exists():
+            assert proc.poll() is None
+            time.sleep(0.005)
+        done = _algcl(["render", "sphere", "--size", "8x8", "-o", "early.png"], tmp_path, env)
+        assert done.returncode == 0
+        lines = [proc.stderr.readline() for _ in range(2)]
+        assert lines[0].startswith("algcl: serving render at")
+        assert lines[1].startswith("algcl: served 'render sphere --size 8x8 -o early.png'"), lines
+    finally:
+        _algcl(["serve", "--stop"], tmp_path, env)
+        proc.wait(60)
+        proc.stderr.close()
+
+
+def test_no_server_is_started_where_the_user_runs_enough_already(env, tmp_path):
+    from algcl.server import MAX_STARTED_SERVERS, socket_path
+
+    others = [Server({**env, "ALGCL_SOLVER_NOTE": str(i)}, tmp_path) for i in range(MAX_STARTED_SERVERS)]
+    auto = {**env, "ALGCL_SERVER_IDLE": "60"}
+    log = socket_path(auto).with_suffix(".log")
+    try:
+        done = _algcl(["render", "sphere", "--size", "8x8", "-o", "a.png"], tmp_path, auto)
+        assert done.returncode == 0 and not log.exists()
+        others.pop().close()  # killed: its socket stays, and a dead one does not count
+        done = _algcl(["render", "sphere", "--size", "8x8", "-o", "b.png"], tmp_path, auto)
+        assert done.returncode == 0
+        _log_with(log, "algcl: serving render at")
+    finally:
+        for s in others:
+            s.close()
+        _algcl(["serve", "--stop"], tmp_path, auto)
+    assert _ended(socket_path(auto))
