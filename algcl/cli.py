@@ -255,6 +255,7 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--idle", type=float, default=600.0, metavar="SECONDS",
                    help="end after this long without a request (default: 600)")
     v.add_argument("--stop", action="store_true", help="end the server for this environment's settings")
+    v.add_argument("--all", action="store_true", help="with --stop: end each of the user's servers")
     return ap
 
 
@@ -552,14 +553,18 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _serve(args) -> int:
+    global _own_process
     from . import server
 
     if args.stop:
-        if not server.stop():
-            print("algcl: no server runs for this environment's settings", file=sys.stderr)
+        if not server.stop(args.all):
+            whose = "this user in this folder of sockets" if args.all else "this environment's settings"
+            print(f"algcl: no server runs for {whose}", file=sys.stderr)
         return 0
-    if not (math.isfinite(args.idle) and args.idle > 0):
-        raise AlgclError(f"--idle must be a positive number of seconds, not {args.idle:g}")
+    if args.all:
+        raise AlgclError("--all goes with --stop")
+    server.check_idle(args.idle, "--idle")
+    _own_process = False  # the renders served are not the process's only work
     return server.serve(main, args.idle)
 
 
@@ -605,15 +610,21 @@ def run() -> None:
     from .server import auto_idle_seconds, forward, start_in_background
 
     environ = dict(os.environ)  # as the command found it: the settings a server for it must have
-    try:
-        auto_idle_seconds(environ)
-    except AlgclError as exc:
-        print(f"algcl: error: {exc}", file=sys.stderr)
-        sys.exit(1)
-    served = forward(sys.argv[1:])  # a server for this environment's settings runs the command
+    argv = sys.argv[1:]
+    if argv[:1] == ["render"]:
+        try:
+            auto_idle_seconds(environ)
+        except AlgclError as exc:
+            print(f"algcl: error: {exc}", file=sys.stderr)
+            sys.exit(1)
+    began = time.time()
+    served = forward(argv)  # a server for this environment's settings runs the command
     status = main() if served is None else served
     if served is None and status == 0:
-        start_in_background(sys.argv[1:], environ)
+        try:
+            start_in_background(argv, environ, began)
+        except (Exception, KeyboardInterrupt):  # noqa: BLE001 - optional: the command itself is done
+            pass
     try:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -1,41 +1,49 @@
-"""A resident ``algcl`` process for the command line: ``algcl serve`` keeps numpy, pyopencl, the
-OpenCL platform and device, OpenImageIO and algcl's modules loaded, and each ``algcl render`` that
-finds it sends it its command instead of loading them again. Most of a short render's process is
-that loading (docs/performance.md, "The command-line process"); a served one is Python's start, this
-module and a socket.
+"""A resident ``algcl`` process for the command line: a server keeps numpy, pyopencl, the OpenCL
+platform and device, OpenImageIO and algcl's modules loaded, and each ``algcl render`` that finds it
+sends it its command instead of loading them again. Most of a short render's process is that loading
+(docs/performance.md, "The command-line process"); a served one is Python's start, this module and a
+socket.
 
 The rule that keeps a served command the same as one run in its own process: the client sends its
-arguments and folder, the server runs `algcl.cli.main` on them in that folder, and the client prints
-the server's stdout and stderr and ends with its exit status. A server serves only the processes
-that would have run the same way on their own: the socket's name is a hash of algcl's version and
-folder, the Python that runs it, the user, and every environment variable algcl or an OpenCL
-implementation reads (`SETTINGS_PREFIXES`). A client whose settings differ finds no socket under
-its own name and runs the command itself; so does one that finds no server, or a server that does
-not answer (then it says nothing either, since a served command and its own are the same). Only
-``render`` is served, one request at a time: a client whose request the server has not taken within
-`ACK_SECONDS` (it is busy with another, or stopped) runs the command itself. ``ALGCL_NO_SERVER=1``
-keeps a command in its own process. A served render shows no progress bar, and Ctrl-C ends the
-client only: the server finishes the render it was sent. What the server cannot see change (an
-upgraded numpy, pyopencl or OpenCL implementation) needs ``algcl serve --stop`` and a new server;
-algcl's own files (its modules, kernels and shipped surfaces) and the OpenCL loader's folder are
-watched (`watched_folders`).
+arguments, folder and umask, the server runs `algcl.cli.main` on them in that folder, and the client
+prints the server's stdout and stderr and ends with its exit status. A server serves only the
+processes that would have run the same way on their own: the socket's name (`socket_path`) is a hash
+of algcl's version, folder and files, the Python (its environment, interpreter, version and flags,
+and the folders it imports from), the process's CPU set, groups, priority, limits and control
+groups, and every environment variable algcl, Python, OpenImageIO or an OpenCL implementation reads
+(`SETTINGS_PREFIXES`). A client whose settings differ finds no socket under its own name and runs
+the command itself; so does one whose settings name a folder by a relative path, one that finds no
+server, a server busy with another request (`.busy` locked), or one that does not take the request
+within `ACK_SECONDS`; it says nothing of it either, since a served command and its own are the
+same. A server ends by itself within `CHECK_SECONDS` of its name changing (algcl's files edited, a
+package installed or removed, the OpenCL loader's folder changed), and never takes a request then.
+Only ``render`` is served, one request at a time. ``ALGCL_NO_SERVER=1`` keeps a command in its own
+process. A served render shows no progress bar; Ctrl-C on the client hangs up, and the server stops
+the render there as Ctrl-C stops its own process's (between bands of rows).
 
-A render that ran in its own process and succeeded starts a server in the background for the next
-ones (`start_in_background`), as sccache's or Gradle's client starts their daemon: the next `algcl
-render` with the same settings is then served. It starts after the render's output is written, so
-the render itself waits for nothing; it is detached (its own session, no terminal, no inherited
-files: a caller that reads the render's output through pipes is not kept waiting), runs in ``/``,
-logs to the socket's name with ``.log``, and ends after ``ALGCL_SERVER_IDLE`` seconds without a
-request (`AUTO_IDLE_SECONDS` by default). None starts where `MAX_STARTED_SERVERS` of the user's
-already run. ``ALGCL_SERVER_IDLE=0`` starts none; ``ALGCL_NO_SERVER=1``
-neither uses nor starts one. A server binds its socket before it loads numpy and the device, so a
-render that comes while it loads waits for it (at most `ACK_SECONDS`) instead of starting another.
+Servers start by themselves: a render that ran in its own process and succeeded, where an earlier
+one with the same settings did too within ``ALGCL_SERVER_IDLE`` seconds, starts one for the next
+ones as it ends (`start_in_background`; sccache's and Gradle's clients start their daemons so). So a
+one-off render leaves nothing behind, and from the third of a series on each is served. The render
+waits for nothing: its output is written first. The server is detached (its own session, no
+terminal, none of the caller's open files: a caller that reads the render's output through pipes,
+or holds a lock, is not kept waiting), runs in ``/``, appends to a log beside its socket (``.log``),
+and ends after ``ALGCL_SERVER_IDLE`` seconds without a request (`AUTO_IDLE_SECONDS` by default) or
+once it has grown past `MAX_SERVER_BYTES`. None starts where `MAX_STARTED_SERVERS` of the user's
+already run. ``ALGCL_SERVER_IDLE=0`` starts none; ``ALGCL_NO_SERVER=1`` neither uses nor starts one.
+``algcl serve`` runs a server in the foreground, logging to the terminal.
+
+A server holds its ``.lock`` file locked for its whole life (which is how clients, starters and
+``algcl serve --stop`` tell a live server from a socket left behind, without a connection) and its
+``.busy`` file while it loads and while it serves a request. It binds its socket before it loads
+numpy and the device, so a render that comes meanwhile runs in its own process at once instead of
+starting another server.
 
 The socket lives in a folder of the user's own under $XDG_RUNTIME_DIR, else $TMPDIR or /tmp, mode
 0700, which the client and the server refuse where it is a link, another user owns it or others may
-enter it. The server ends
-after ``--idle`` seconds without a request (10 minutes by default), with ``algcl serve --stop``,
-or on Ctrl-C; it removes its socket as it goes.
+enter it. A server ends after ``--idle`` seconds without a request (10 minutes by default), with
+``algcl serve --stop`` (``--all``: every server of the user's in that folder), on SIGTERM or on
+Ctrl-C; it removes its socket as it goes.
 
 >>> socket_path({"ALGCL_CACHE_DIR": "/a"}) == socket_path({"ALGCL_CACHE_DIR": "/b"})
 False
@@ -51,28 +59,42 @@ import json
 import os
 import socket
 import sys
+import time
 from pathlib import Path
 
 from .version import __version__
 
-# Environment variables that change what a command does: algcl's own, pyopencl's, and those of the
-# OpenCL loader and implementations (PoCL, Intel's CPU runtime, NVIDIA's). A server serves only
-# clients with the same values of every one (the socket's name hashes them).
-SETTINGS_PREFIXES = ("ALGCL_", "PYOPENCL_", "POCL_", "OCL_", "OPENCL_", "CL_CONFIG_", "DPCPP_", "CUDA_",
-                     "OPENBLAS_", "OMP_", "TMPDIR", "HOME", "XDG_CACHE_HOME", "LD_LIBRARY_PATH", "LD_PRELOAD",
-                     "PYTHONPATH", "PYTHONHOME")
-# Settings of the server itself, not of the commands it runs: not in the socket's name.
-SERVER_SETTINGS = ("ALGCL_NO_SERVER", "ALGCL_SERVER_IDLE")
+# Environment variables that change what a command does: algcl's own, Python's, pyopencl's,
+# OpenImageIO's and its colour configuration's, and those of the OpenCL loader and implementations
+# (PoCL, Intel's CPU runtime and TBB, NVIDIA's, Mesa's, AMD's ROCm, oneAPI's level zero) and of the
+# libraries numpy starts. A server serves only clients with the same values of every one (the
+# socket's name hashes them).
+SETTINGS_PREFIXES = ("ALGCL_", "PYTHON", "PYOPENCL_", "OPENIMAGEIO_", "OCIO", "POCL_", "OCL_", "OPENCL_",
+                     "CL_CONFIG_", "DPCPP_", "SYCL_", "ONEAPI_", "ZE_", "TBB_", "CUDA_", "RUSTICL_", "MESA_",
+                     "HSA_", "ROCR_", "GPU_", "AMD_", "OPENBLAS_", "OMP_", "TMPDIR", "HOME", "XDG_CACHE_HOME",
+                     "XDG_RUNTIME_DIR", "LD_LIBRARY_PATH", "LD_PRELOAD")
+# Settings of the server itself, or of Python's that change no command's result: not in the name.
+# ALGCL_EVERY_PLATFORM: a server lists every platform anyway (`_warm`).
+NOT_SETTINGS = ("ALGCL_NO_SERVER", "ALGCL_SERVER_IDLE", "ALGCL_EVERY_PLATFORM", "PYTHONDONTWRITEBYTECODE",
+                "PYTHONUNBUFFERED")
+# Settings that name files or folders: a relative one means another file in each folder, so a
+# process with one is neither served nor starts a server.
+PATH_SETTINGS = ("TMPDIR", "HOME", "XDG_CACHE_HOME", "XDG_RUNTIME_DIR", "LD_LIBRARY_PATH", "PYTHONPATH",
+                 "PYTHONHOME", "PYTHONUSERBASE", "PYTHONPYCACHEPREFIX", "OCIO")
+PATH_SUFFIXES = ("_DIR", "_PATH", "_FILENAMES", "_VENDORS", "_FILE", "_HOME")
 ACK = b"ok\n"  # the server's word that it has read a request and will answer it
-ACK_SECONDS = 5.0  # a client waits this long for it, then runs the command itself (a busy or stopped server)
+ACK_SECONDS = 5.0  # a client waits this long for it, then runs the command itself (a stopped server)
+CHECK_SECONDS = 10.0  # a server looks this often whether its name is still its settings'
 SERVED_COMMANDS = ("render",)
 IDLE_SECONDS = 600.0  # `algcl serve`'s default
 AUTO_IDLE_SECONDS = 600.0  # a server started by a render: ALGCL_SERVER_IDLE's default
+MAX_IDLE_SECONDS = 1e7  # socket timeouts end near 9e9 s; no server needs more than ~4 months
 # A render starts no server where this many of the user's already run (each holds its libraries and
 # device, 0.3-0.4 GB of memory with Intel's CPU runtime): settings that change from render to render
 # (a sweep over OpenCL implementations) do not leave a server each.
 MAX_STARTED_SERVERS = 2
-MAX_LOG_BYTES = 1 << 20  # a server's log, appended to by each server of its settings, starts again past this
+MAX_SERVER_BYTES = 2 << 30  # a server whose memory peaked past this ends after the request
+MAX_LOG_BYTES = 1 << 20  # a server's log starts again past this
 # Unix sockets and user ids: where either is missing (Windows), every command runs in its own process.
 SUPPORTED = hasattr(socket, "AF_UNIX") and hasattr(os, "getuid")
 MAX_REQUEST_BYTES = 1 << 20
@@ -99,15 +121,33 @@ def _folder_is_private(folder: Path) -> bool:
     return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and info.st_mode & 0o077 == 0
 
 
-def watched_folders() -> tuple[Path, ...]:
+def relative_setting(environ: dict) -> str | None:
+    """The first setting of *environ* that names a file or folder by a relative path
+    (`PATH_SETTINGS`, or a name ending in one of `PATH_SUFFIXES`), as ``NAME=value``; None if none.
+
+    >>> relative_setting({"TMPDIR": "tmp"}), relative_setting({"POCL_CACHE_DIR": "/c", "HOME": "/h"})
+    ('TMPDIR=tmp', None)
+    """
+    for name, value in sorted(environ.items()):
+        if not name.startswith(SETTINGS_PREFIXES) or name in NOT_SETTINGS:
+            continue
+        if name in PATH_SETTINGS or name.endswith(PATH_SUFFIXES):
+            if any(part and not os.path.isabs(part) for part in value.split(os.pathsep)):
+                return f"{name}={value}"
+    return None
+
+
+def watched_folders(environ: dict | None = None) -> tuple[Path, ...]:
     """The folders whose files' change a server cannot see, so that their modification times go
     into the socket's name: algcl's modules, its kernels and shipped surfaces (inside the package
-    where installed, its siblings in a checkout: `algcl/__init__.py`) and the OpenCL loader's folder
-    of implementations."""
+    where installed, its siblings in a checkout: `algcl/__init__.py`) and the OpenCL loader's
+    folders of implementations (the system's, and ``OCL_ICD_VENDORS`` where it names one)."""
+    environ = os.environ if environ is None else environ
     package = Path(__file__).resolve().parent
     data = [package / name if (package / name).is_dir() else package.parent / name
             for name in ("kernels", "surfaces")]
-    return (package, *data, Path("/etc/OpenCL/vendors"))
+    vendors = [Path(environ["OCL_ICD_VENDORS"])] if os.path.isdir(environ.get("OCL_ICD_VENDORS", "")) else []
+    return (package, *data, Path("/etc/OpenCL/vendors"), *vendors)
 
 
 def _modification_times(folder: Path) -> list:
@@ -120,24 +160,96 @@ def _modification_times(folder: Path) -> list:
         return [(str(folder), None)]
 
 
+def _process_settings() -> list:
+    """What the process inherits besides its environment that changes a render: the CPUs it may run
+    on, its groups, its priority, its limits and (Linux) its control groups."""
+    found: list = []
+    with contextlib.suppress(AttributeError, OSError):
+        found.append(sorted(os.sched_getaffinity(0)))
+    with contextlib.suppress(AttributeError, OSError):
+        found += [sorted(os.getgroups()), os.getpriority(os.PRIO_PROCESS, 0)]
+    with contextlib.suppress(ImportError, OSError, ValueError):
+        import resource
+
+        found.append([resource.getrlimit(getattr(resource, name)) for name in
+                      ("RLIMIT_AS", "RLIMIT_CPU", "RLIMIT_FSIZE", "RLIMIT_NOFILE", "RLIMIT_DATA")
+                      if hasattr(resource, name)])
+    with contextlib.suppress(OSError):
+        found.append(Path("/proc/self/cgroup").read_text())
+    return found
+
+
+def _python_flags() -> list[str]:
+    """The command-line flags of this Python that change which modules it imports or how they run
+    (-O, -OO, -s, -S, -E, -I, -P): a server runs with them too."""
+    f = sys.flags
+    flags = ["-" + "O" * f.optimize] if f.optimize else []
+    for name, flag in (("no_user_site", "-s"), ("no_site", "-S"), ("ignore_environment", "-E"),
+                       ("isolated", "-I"), ("safe_path", "-P")):
+        if getattr(f, name, 0) and not (flag in ("-s", "-E", "-P") and f.isolated):
+            flags.append(flag)  # -I implies -s, -E and -P
+    return flags
+
+
+def _site_folder_times() -> list:
+    """The modification times of the folders packages are installed in (site-packages, the user's):
+    installing or removing a package changes them."""
+    import site
+
+    folders = list(getattr(site, "getsitepackages", list)())
+    if site.ENABLE_USER_SITE:
+        folders.append(site.getusersitepackages())
+    found = []
+    for folder in folders:
+        with contextlib.suppress(OSError):
+            found.append((folder, os.stat(folder).st_mtime_ns))
+    return found
+
+
 def socket_path(environ: dict | None = None) -> Path:
     """Where the server for a process with these settings (default: this process's environment)
-    listens: the hash of algcl's version and folder, the Python, `SETTINGS_PREFIXES`' values and
-    the modification times of `watched_folders`' files."""
+    listens: the hash of algcl's version and folder, the Python, `SETTINGS_PREFIXES`' values, the
+    process's own settings (`_process_settings`), the modification times of `watched_folders`' files
+    and of the folders Python imports from (an install or removal changes them)."""
     environ = os.environ if environ is None else environ
     settings = sorted((k, v) for k, v in environ.items()
-                      if k.startswith(SETTINGS_PREFIXES) and k not in SERVER_SETTINGS)
-    times = [_modification_times(folder) for folder in watched_folders()]
-    # The Python: its environment (a venv's prefix) and its interpreter, whichever name ran it (a
-    # console script's python3 and `python -m`'s python are the same one).
-    python = [sys.prefix, os.path.realpath(sys.executable)]
-    key = json.dumps([__version__, str(Path(__file__).resolve().parent), python, settings, times])
+                      if k.startswith(SETTINGS_PREFIXES) and k not in NOT_SETTINGS)
+    times = [_modification_times(folder) for folder in watched_folders(environ)]
+    times.append(_site_folder_times())
+    # The Python: its environment (a venv's prefix), its interpreter whichever name ran it (a console
+    # script's python3 and `python -m`'s python are the same one), its version and its flags.
+    python = [sys.prefix, os.path.realpath(sys.executable), sys.version, _python_flags()]
+    key = json.dumps([__version__, str(Path(__file__).resolve().parent), python, settings, times,
+                      _process_settings()])
     return _folder(environ) / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.sock"
+
+
+def _locked_by_another(lock: Path) -> bool:
+    """Whether another process holds *lock* (a server's ``.lock`` or ``.busy``); False where the file
+    is missing or the lock is free."""
+    import fcntl
+
+    try:
+        fd = os.open(lock, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)  # and the shared lock with it
+    return False
+
+
+def _alive(path: Path) -> bool:
+    """Whether a server runs for the socket *path* (it holds the ``.lock`` beside it)."""
+    return _locked_by_another(path.with_suffix(".lock"))
 
 
 def _send(path: Path, request: dict) -> dict:
     """One request to the server at *path*, its reply; OSError where the server does not take it
-    within ACK_SECONDS (busy with another, stopped, dead)."""
+    within ACK_SECONDS (stopped, ending, dead, or one that will not serve it)."""
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
         s.settimeout(ACK_SECONDS)
         s.connect(str(path))
@@ -155,28 +267,23 @@ def _send(path: Path, request: dict) -> dict:
     return json.loads(reply)
 
 
-def _alive(path: Path) -> bool:
-    """Whether a server listens at *path* (a connection is taken, however busy it is)."""
-    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-        s.settimeout(ACK_SECONDS)
-        try:
-            s.connect(str(path))
-        except OSError:
-            return False
-    return True
+def _may_use_a_server(argv: list[str], environ: dict) -> bool:
+    """Whether the command *argv*, with *environ*, may be served or start a server at all."""
+    return (SUPPORTED and bool(argv) and argv[0] in SERVED_COMMANDS
+            and environ.get("ALGCL_NO_SERVER", "0") in ("", "0") and relative_setting(environ) is None)
 
 
 def forward(argv: list[str]) -> int | None:
     """Run the command *argv* on a server for this process's settings, printing its output: its exit
-    status, or None where no server answers (the caller runs the command itself)."""
-    if not SUPPORTED or not argv or argv[0] not in SERVED_COMMANDS:
-        return None
-    if os.environ.get("ALGCL_NO_SERVER", "0") not in ("", "0"):
+    status, or None where no server takes it (the caller runs the command itself)."""
+    if not _may_use_a_server(argv, os.environ):
         return None
     try:
         path = socket_path()
         if not path.exists() or not _folder_is_private(path.parent):
             return None
+        if _locked_by_another(path.with_suffix(".busy")):
+            return None  # loading, or serving another: this process is quicker on its own
         umask = os.umask(0o077)  # reading the umask means setting it; put it straight back
         os.umask(umask)
         reply = _send(path, {"argv": argv, "cwd": os.getcwd(), "umask": umask})
@@ -184,36 +291,47 @@ def forward(argv: list[str]) -> int | None:
     except (OSError, ValueError, KeyError, TypeError):
         return None
     except KeyboardInterrupt:
-        print("algcl: interrupted; the server finishes the render it was sent", file=sys.stderr)
+        print("algcl: interrupted; the server stops the render it was sent (nothing is written unless it "
+              "had finished)", file=sys.stderr)
         return 130
     sys.stdout.write(out)
     sys.stderr.write(err)
     return status
 
 
+def _request_fault(request) -> str | None:
+    """What makes *request* one the server cannot run, or None."""
+    if not isinstance(request, dict):
+        return "a request is {'argv': [str, ...], 'cwd': str, 'umask': 0-0o777}"
+    argv, cwd, umask = request.get("argv"), request.get("cwd"), request.get("umask", 0o022)
+    if not (isinstance(argv, list) and all(isinstance(a, str) for a in argv) and isinstance(cwd, str)
+            and type(umask) is int and 0 <= umask <= 0o777):
+        return "a request is {'argv': [str, ...], 'cwd': str, 'umask': 0-0o777}"
+    if not argv or argv[0] not in SERVED_COMMANDS:
+        return f"only {', '.join(SERVED_COMMANDS)} is served, not {argv[:1]}"
+    return None
+
+
 def _serve_one(main, request: dict) -> dict:
     """Run one request's command in its folder through *main* (`algcl.cli.main`), with its output
-    captured."""
+    captured; the server's folder and umask are its own again after it."""
     out, err = io.StringIO(), io.StringIO()
     home = os.getcwd()
+    fault = _request_fault(request)
     try:
-        argv, cwd, umask = request["argv"], request["cwd"], request.get("umask", 0o022)
-        if not (isinstance(argv, list) and all(isinstance(a, str) for a in argv) and isinstance(cwd, str)
-                and type(umask) is int and 0 <= umask <= 0o777):
-            raise TypeError("a request is {'argv': [str, ...], 'cwd': str, 'umask': 0-0o777}")
-        if not argv or argv[0] not in SERVED_COMMANDS:
-            raise ValueError(f"only {', '.join(SERVED_COMMANDS)} is served, not {argv[:1]}")
-        os.chdir(cwd)
-    except (OSError, KeyError, TypeError, ValueError) as exc:
+        if fault is not None:
+            raise ValueError(fault)
+        os.chdir(request["cwd"])
+    except (OSError, ValueError) as exc:
         print(f"algcl: error: the server could not run the request: {exc}", file=err)
         return {"status": 1, "stdout": "", "stderr": err.getvalue()}
-    own_umask = os.umask(umask)  # the client's: the files it writes get the modes its own process gives
+    own_umask = os.umask(request.get("umask", 0o022))  # the client's: its files get its own modes
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
                 # A context of its own: the server's own reporting block (algcl.progress) is not the
                 # command's, whose stage lines then go to the captured stderr.
-                status = contextvars.Context().run(main, argv)
+                status = contextvars.Context().run(main, request["argv"])
             except SystemExit as exc:  # argparse: a malformed command line, or --help
                 status = 0 if exc.code is None else exc.code if isinstance(exc.code, int) else 2
             except Exception:  # noqa: BLE001 - a bug: its traceback, as the command's own process shows it
@@ -237,56 +355,6 @@ def _warm() -> None:
         import OpenImageIO  # noqa: F401
 
 
-def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
-    """Serve `SERVED_COMMANDS` through *main* (`algcl.cli.main`) on `socket_path` until *idle*
-    seconds pass without a request (or a ``stop`` request, or Ctrl-C); one line on *log* (default
-    stderr) per request. Returns the exit status; an `AlgclError` where another server already
-    serves these settings."""
-    from .errors import AlgclError
-
-    log = sys.stderr if log is None else log
-    if not SUPPORTED:
-        raise AlgclError("algcl serve needs Unix sockets, which this system lacks")
-    _make_folder()
-    path = socket_path()
-    if len(os.fsencode(path)) > MAX_SOCKET_PATH:
-        raise AlgclError(f"the socket's path {path} is longer than {MAX_SOCKET_PATH} bytes: set TMPDIR or "
-                         "XDG_RUNTIME_DIR to a shorter folder")
-    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-        with _locked(path):  # two servers starting at once: one takes the socket, the other is refused
-            if path.exists():
-                if _alive(path):
-                    raise AlgclError(f"a server for these settings already runs ({path}); "
-                                     "`algcl serve --stop` ends it")
-                path.unlink()  # a server that died without removing it
-            try:
-                s.bind(str(path))
-            except OSError as exc:
-                raise AlgclError(f"cannot listen at {path}: {exc.strerror}") from None
-            s.listen(16)  # a client that comes while the server loads waits (ACK_SECONDS at most)
-        own = path.stat().st_ino
-        try:
-            _warm()
-            s.settimeout(idle)
-            print(f"algcl: serving render at {path} until {idle:g} s pass without a request "
-                  f"(process {os.getpid()})", file=log, flush=True)
-            while True:
-                try:
-                    conn, _ = s.accept()
-                except TimeoutError:
-                    print("algcl: idle: the server ends", file=log, flush=True)
-                    return 0
-                with conn:
-                    if not _answer(main, conn, log):
-                        return 0
-        except KeyboardInterrupt:
-            return 0
-        finally:
-            with contextlib.suppress(OSError):
-                if path.stat().st_ino == own:  # not a later server's
-                    path.unlink()
-
-
 def _make_folder(environ: dict | None = None) -> Path:
     """The user's folder of sockets (`_folder`), made where missing; an `AlgclError` where it cannot
     be, or is not private (`_folder_is_private`)."""
@@ -302,27 +370,201 @@ def _make_folder(environ: dict | None = None) -> Path:
     return folder
 
 
-@contextlib.contextmanager
-def _locked(path: Path):
-    """Hold an exclusive lock on *path*'s lock file (beside it, ``.lock``) for the block."""
-    import fcntl
+class _Lock:
+    """An exclusive lock on a file that this process holds until `release` (or its end)."""
+
+    def __init__(self, path: Path):
+        import fcntl
+
+        from .errors import AlgclError
+
+        try:
+            self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+        except OSError as exc:
+            raise AlgclError(f"cannot open the server's lock file {path}: {exc.strerror}") from None
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self.fd)
+            raise
+        except OSError as exc:
+            os.close(self.fd)
+            raise AlgclError(f"cannot lock the server's lock file {path}: {exc.strerror}") from None
+
+    def release(self) -> None:
+        if self.fd >= 0:
+            os.close(self.fd)  # closing the file releases the lock
+            self.fd = -1
+
+
+class _Busy:
+    """The ``.busy`` lock, taken while the server loads or serves: clients then run by themselves."""
+
+    def __init__(self, path: Path):
+        import fcntl
+
+        self.fcntl = fcntl
+        self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+
+    def __enter__(self):
+        self.fcntl.flock(self.fd, self.fcntl.LOCK_EX)
+
+    def __exit__(self, *exc) -> None:
+        self.fcntl.flock(self.fd, self.fcntl.LOCK_UN)
+
+
+class _Stop(BaseException):
+    """SIGTERM: the server ends at once (a request it serves is not answered: its client runs the
+    command itself)."""
+
+
+def check_idle(seconds: float, what: str) -> float:
+    """*seconds* as a server's idle time, or an `AlgclError` naming *what* gave it."""
+    import math
 
     from .errors import AlgclError
 
-    lock = path.with_suffix(".lock")
+    if not (math.isfinite(seconds) and 0 < seconds <= MAX_IDLE_SECONDS):
+        raise AlgclError(f"{what} must be a positive number of seconds up to {MAX_IDLE_SECONDS:g}, "
+                         f"not {seconds:g}")
+    return seconds
+
+
+def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
+    """Serve `SERVED_COMMANDS` through *main* (`algcl.cli.main`) on `socket_path` until *idle*
+    seconds pass without a request (or a ``stop`` request, SIGTERM, Ctrl-C, or the settings' name
+    changing); one line on *log* (default stderr) per request. Returns the exit status; an
+    `AlgclError` where another server already serves these settings."""
+    import signal
+
+    from .errors import AlgclError
+
+    log = sys.stderr if log is None else log
+    if not SUPPORTED:
+        raise AlgclError("algcl serve needs Unix sockets, which this system lacks")
+    check_idle(idle, "--idle")
+    environ = dict(os.environ)  # the settings: a request may change the process's own environment
+    bad = relative_setting(environ)
+    if bad is not None:
+        raise AlgclError(f"{bad} is a relative path, and a server serves clients in every folder: "
+                         "make it absolute")
+    _make_folder(environ)
+    path = socket_path(environ)
+    if len(os.fsencode(path)) > MAX_SOCKET_PATH:
+        raise AlgclError(f"the socket's path {path} is longer than {MAX_SOCKET_PATH} bytes: set TMPDIR or "
+                         "XDG_RUNTIME_DIR to a shorter folder")
     try:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
-    except OSError as exc:
-        raise AlgclError(f"cannot open the server's lock file {lock}: {exc.strerror}") from None
+        life = _Lock(path.with_suffix(".lock"))  # held until the server ends
+    except BlockingIOError:
+        raise AlgclError(f"a server for these settings already runs ({path}); "
+                         "`algcl serve --stop` ends it") from None
+    busy = _Busy(path.with_suffix(".busy"))
+    with contextlib.suppress(OSError):
+        os.ftruncate(life.fd, 0)
+        os.write(life.fd, f"{os.getpid()}\n".encode())  # for `stop`, where the socket does not answer
+    with contextlib.suppress(FileNotFoundError):
+        path.unlink()  # a server that died without removing it: the lock was free
+    def on_term(*_):
+        raise _Stop
+
+    previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+            try:
+                s.bind(str(path))
+            except OSError as exc:
+                raise AlgclError(f"cannot listen at {path}: {exc.strerror}") from None
+            try:
+                with busy:  # a client that comes while the server loads runs by itself
+                    s.listen(16)
+                    _warm()
+                print(f"algcl: serving render at {path} until {idle:g} s pass without a request "
+                      f"(process {os.getpid()})", file=log, flush=True)
+                return _loop(main, s, path, environ, idle, busy, log)
+            finally:
+                with contextlib.suppress(OSError):
+                    path.unlink()  # under the life lock: no later server's socket yet
+    except (KeyboardInterrupt, _Stop):
+        return 0
     finally:
-        os.close(fd)  # closing the file releases the lock
+        signal.signal(signal.SIGTERM, previous)
+        life.release()
 
 
-def _answer(main, conn: socket.socket, log) -> bool:
-    """Read one request from *conn* and answer it; False for a stop request."""
+def _loop(main, s: socket.socket, path: Path, environ: dict, idle: float, busy: _Busy, log) -> int:
+    """The server's requests, one at a time, until it ends (its exit status)."""
+    import resource
+
+    deadline = time.monotonic() + idle  # moved on by requests served, not by connections that say nothing
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            print("algcl: idle: the server ends", file=log, flush=True)
+            return 0
+        s.settimeout(min(left, CHECK_SECONDS))
+        try:
+            conn, _ = s.accept()
+        except TimeoutError:
+            conn = None
+        if socket_path(environ) != path:
+            print("algcl: the settings' files changed (algcl's, Python's packages or the OpenCL loader's): "
+                  "the server ends", file=log, flush=True)
+            if conn is not None:
+                conn.close()  # unanswered: the client runs by itself
+            return 0
+        if conn is None:
+            continue
+        with conn, busy:
+            served, go_on = _answer(main, conn, log)
+        if served:
+            deadline = time.monotonic() + idle
+            _trim(log)
+        if not go_on:
+            return 0
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
+        if peak > MAX_SERVER_BYTES:
+            print(f"algcl: the server's memory peaked at {peak / 2**30:.1f} GiB: it ends", file=log,
+                  flush=True)
+            return 0
+
+
+def _trim(log) -> None:
+    """Start the log again once past `MAX_LOG_BYTES` (a file; a terminal is left alone)."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        fd = log.fileno()
+        if os.fstat(fd).st_size > MAX_LOG_BYTES and not os.isatty(fd):
+            os.ftruncate(fd, 0)
+
+
+def _watch_for_hang_up(conn: socket.socket, done, lock, hung_up) -> None:
+    """Thread: where the client hangs up (Ctrl-C) before the answer, interrupt the main thread's
+    command as Ctrl-C interrupts a render's own process."""
+    import _thread
+    import select
+
+    while not done.is_set():
+        try:
+            readable = select.select([conn], [], [], 0.1)[0]
+            gone = bool(readable) and conn.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
+        except BlockingIOError:
+            gone = False
+        except (OSError, ValueError):
+            gone = True
+        if gone:
+            with lock:
+                if not done.is_set():
+                    hung_up.set()
+                    _thread.interrupt_main()
+            return
+        if readable:
+            done.wait(0.1)  # bytes after the request: not a hang-up
+
+
+def _answer(main, conn: socket.socket, log) -> tuple[bool, bool]:
+    """Read one request from *conn* and answer it: whether a command was served, and whether the
+    server goes on (False after a stop request)."""
+    import threading
+
     conn.settimeout(ACK_SECONDS)
     data = b""
     try:
@@ -331,45 +573,78 @@ def _answer(main, conn: socket.socket, log) -> bool:
             if not chunk:
                 break
             data += chunk
+        if not data:
+            return False, True  # a connection that says nothing
         request = json.loads(data)
         if not isinstance(request, dict):
-            return True
+            return False, True
+        if not request.get("stop") and _request_fault(request) is None:
+            cwd = request["cwd"]
+            if not (os.path.isdir(cwd) and os.access(cwd, os.X_OK)):
+                return False, True  # not taken: the client, which is in that folder, runs by itself
         conn.sendall(ACK)  # a client that gave up waiting has closed: this fails, and it is not run
     except (OSError, ValueError):
-        return True
+        return False, True
     if request.get("stop"):
         print("algcl: stopped: the server ends", file=log, flush=True)
         reply = {"status": 0, "stdout": "", "stderr": ""}
     else:
-        reply = _serve_one(main, request)
+        done, lock, hung_up = threading.Event(), threading.Lock(), threading.Event()
+        watcher = threading.Thread(target=_watch_for_hang_up, args=(conn, done, lock, hung_up), daemon=True)
+        watcher.start()
+        home, umask = os.getcwd(), os.umask(0o077)
+        os.umask(umask)
+        try:
+            try:
+                reply = _serve_one(main, request)
+            finally:
+                with lock:
+                    done.set()
+                watcher.join()
+        except KeyboardInterrupt:  # the hang-up's, landing outside the command's own handling
+            if not hung_up.is_set():
+                raise
+            os.chdir(home)
+            os.umask(umask)
+            reply = {"status": 130, "stdout": "", "stderr": ""}
         argv = request.get("argv")
         command = " ".join(argv) if isinstance(argv, list) and all(isinstance(a, str) for a in argv) else argv
-        print(f"algcl: served {command!r} in {request.get('cwd')!r}: status {reply['status']}", file=log,
-              flush=True)
+        ending = "; the client hung up" if hung_up.is_set() else ""
+        print(f"algcl: served {command!r} in {request.get('cwd')!r}: status {reply['status']}{ending}",
+              file=log, flush=True)
     with contextlib.suppress(OSError):  # a client that went away (Ctrl-C) takes no answer
         conn.settimeout(None)
         conn.sendall(json.dumps(reply).encode())
-    return not request.get("stop")
+    return not request.get("stop"), not request.get("stop")
 
 
-def stop() -> bool:
-    """Ask the server for this process's settings to end; whether one was running."""
-    path = socket_path()
-    if not path.exists():
-        return False
-    try:
-        _send(path, {"stop": True})
-    except (OSError, ValueError):
-        with contextlib.suppress(OSError):
-            path.unlink()
-        return False
-    return True
+def stop(every: bool = False) -> int:
+    """Ask the server for this process's settings (*every*: each of the user's servers in this
+    folder) to end: how many were running. One that does not take the request (a long render) is
+    sent SIGTERM."""
+    import signal
+
+    folder = _folder()
+    locks = sorted(folder.glob("*.lock")) if every else [socket_path().with_suffix(".lock")]
+    if not _folder_is_private(folder):
+        return 0
+    count = 0
+    for lock in locks:
+        if not _locked_by_another(lock):
+            continue
+        count += 1
+        try:
+            _send(lock.with_suffix(".sock"), {"stop": True})
+        except (OSError, ValueError):
+            with contextlib.suppress(OSError, ValueError):
+                os.kill(int(lock.read_text().split()[0]), signal.SIGTERM)
+    return count
 
 
 def auto_idle_seconds(environ: dict | None = None) -> float:
     """How long a server that a render starts waits for a request (``ALGCL_SERVER_IDLE``, seconds;
     default `AUTO_IDLE_SECONDS`); 0 where none is to be started. An `AlgclError` names a value that
-    is not a number of seconds, zero or more.
+    is not a number of seconds from 0 to `MAX_IDLE_SECONDS`.
 
     >>> auto_idle_seconds({"ALGCL_SERVER_IDLE": "30"}), auto_idle_seconds({})
     (30.0, 600.0)
@@ -386,27 +661,24 @@ def auto_idle_seconds(environ: dict | None = None) -> float:
         seconds = float(text)
     except ValueError:
         seconds = math.nan
-    if not (math.isfinite(seconds) and seconds >= 0):
-        raise AlgclError(f"ALGCL_SERVER_IDLE must be a number of seconds, 0 or more (0: start no server), "
-                         f"not {text!r}")
+    if not (math.isfinite(seconds) and 0 <= seconds <= MAX_IDLE_SECONDS):
+        raise AlgclError(f"ALGCL_SERVER_IDLE must be a number of seconds from 0 to {MAX_IDLE_SECONDS:g} "
+                         f"(0: start no server), not {text!r}")
     return seconds
 
 
-def start_in_background(argv: list[str], environ: dict) -> bool:
+def start_in_background(argv: list[str], environ: dict, began: float) -> bool:
     """After the command *argv* ran in its own process and succeeded, with the environment *environ*
-    (the one it started with, before the command changed any of it): start a server for those
-    settings in the background, where *argv* is a command that is served, none listens, fewer than
-    `MAX_STARTED_SERVERS` of the user's others do, ``ALGCL_NO_SERVER`` is not set and
-    `auto_idle_seconds` is not 0. Whether one was started. Its output is appended to the socket's
-    name with ``.log``; nothing of this process's is passed to it (open
+    (the one it started with, before the command changed any of it), begun at *began* (`time.time`):
+    start a server for those settings in the background, where *argv* may be served
+    (`_may_use_a_server`), none runs, an earlier command with these settings ended here at most
+    `auto_idle_seconds` (which is not 0) before this one began, and
+    fewer than `MAX_STARTED_SERVERS` of the user's others run. Whether one was started. Its output is
+    appended to the socket's name with ``.log``; nothing of this process's is passed to it (open
     files, terminal, session, folder)."""
     from .errors import AlgclError
 
-    if not (SUPPORTED and hasattr(os, "posix_spawn") and sys.executable):
-        return False
-    if not argv or argv[0] not in SERVED_COMMANDS:
-        return False
-    if environ.get("ALGCL_NO_SERVER", "0") not in ("", "0"):
+    if not (_may_use_a_server(argv, environ) and hasattr(os, "posix_spawn") and sys.executable):
         return False
     idle = auto_idle_seconds(environ)
     if idle == 0:
@@ -414,29 +686,55 @@ def start_in_background(argv: list[str], environ: dict) -> bool:
     try:
         folder = _make_folder(environ)
         path = socket_path(environ)
-        if len(os.fsencode(path)) > MAX_SOCKET_PATH or (path.exists() and _alive(path)):
+        if len(os.fsencode(path)) > MAX_SOCKET_PATH or _alive(path):
             return False
-        if sum(_alive(other) for other in folder.glob("*.sock") if other != path) >= MAX_STARTED_SERVERS:
-            return False
-        # Appended to: two servers started at once (one refused) do not write over each other.
-        log = os.open(path.with_suffix(".log"), os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+        seen = path.with_suffix(".seen")  # the last render with these settings that came here
         try:
-            if os.fstat(log).st_size > MAX_LOG_BYTES:
-                os.ftruncate(log, 0)
-            # The same algcl as this process's, wherever it was imported from (a checkout's root), in
-            # "/" (no folder of the caller's kept busy). posix_spawn, not subprocess: this process
-            # ends without waiting for it.
-            code = ("import os, sys; os.chdir('/'); sys.path.insert(0, sys.argv.pop(1)); "
-                    "from algcl.cli import run; run()")
-            os.posix_spawn(sys.executable,
-                           [sys.executable, "-c", code, str(Path(__file__).resolve().parent.parent),
-                            "serve", "--idle", repr(idle)], environ,
-                           file_actions=[(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
-                                         (os.POSIX_SPAWN_OPEN, 1, os.devnull, os.O_WRONLY, 0),
-                                         (os.POSIX_SPAWN_DUP2, log, 2)],
-                           setsid=True)
-        finally:
-            os.close(log)
+            recent = began - seen.stat().st_mtime <= idle
+        except OSError:
+            recent = False
+        seen.touch(mode=0o600)
+        if not recent:
+            return False  # a one-off render leaves no server behind
+        if sum(_alive(other.with_suffix(".sock")) for other in folder.glob("*.lock")
+               if other != path.with_suffix(".lock")) >= MAX_STARTED_SERVERS:
+            return False
+        _spawn_server(path, environ, idle)
     except (OSError, AlgclError):  # the render is done; a server that cannot start changes nothing
         return False
     return True
+
+
+def _spawn_server(path: Path, environ: dict, idle: float) -> None:
+    """Start ``algcl serve --idle IDLE`` detached: the same Python with the same flags
+    (`_python_flags`) and the same algcl as this process's (wherever it was imported from, a
+    checkout's root included), in a session of its own, in ``/``, its input and output /dev/null,
+    its errors appended to the log; every file this process has open for its children closed in it."""
+    log = os.open(path.with_suffix(".log"), os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+    try:
+        if os.fstat(log).st_size > MAX_LOG_BYTES:
+            os.ftruncate(log, 0)
+        fds = "/proc/self/fd" if os.path.isdir("/proc/self/fd") else "/dev/fd"
+        inherited = [int(fd) for fd in os.listdir(fds) if fd.isdigit() and int(fd) > 2]
+        closing = [(os.POSIX_SPAWN_CLOSE, fd) for fd in inherited if fd != log and _inheritable(fd)]
+        # sys.path's '' (the folder: the server changes into each client's) goes, and algcl's root
+        # comes first where it is not on the path already.
+        code = ("import os, sys; os.setsid(); os.chdir('/'); root = sys.argv.pop(1); "
+                "sys.path[:] = [p for p in sys.path if p]; root in sys.path or sys.path.insert(0, root); "
+                "from algcl.cli import run; run()")
+        root = str(Path(__file__).resolve().parent.parent)
+        os.posix_spawn(sys.executable,
+                       [sys.executable, *_python_flags(), "-c", code, root, "serve", "--idle", repr(idle)],
+                       environ,
+                       file_actions=[(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
+                                     (os.POSIX_SPAWN_OPEN, 1, os.devnull, os.O_WRONLY, 0),
+                                     (os.POSIX_SPAWN_DUP2, log, 2), *closing])
+    finally:
+        os.close(log)
+
+
+def _inheritable(fd: int) -> bool:
+    try:
+        return os.get_inheritable(fd)
+    except OSError:
+        return False

@@ -19,7 +19,7 @@ Each round runs, for each surface, taking turns:
 * the whole ``algcl render`` process, with the binary cache (hit) and without (miss), and with the
   hit writing a binary PPM instead of the PNG (surf's own output format: no compression), each in
   its own process (ALGCL_NO_SERVER); the same command as a user runs it, served by the server that
-  the benchmark's first render started (`peers.start_server`, stopped at the end); with
+  the benchmark's first renders started (`peers.start_server`, stopped at the end); with
   --baseline, the same command run by the algcl of another checkout (``python -m algcl.cli`` in
   that folder) on the same caches, and by this checkout's the same way (``python -m``), one after
   the other in each round, with the median of the rounds' ratios (``/ baseline``); with
@@ -185,7 +185,7 @@ def main() -> None:
     size = f"{args.size}x{args.size}"
     started, rows = time.strftime("%Y-%m-%d %H:%M"), []
     with tempfile.TemporaryDirectory(prefix="algcl-cli-") as work, contextlib.ExitStack() as stack:
-        if not args.processes_only:  # the server a user's first render starts, for the served rows
+        if not args.processes_only:  # the server a user's renders start, for the served rows
             sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
             import peers
 

@@ -12,7 +12,7 @@ Each surface is drawn by
   imports, the cached compile and PoCL build, the render and the PNG: algcl-cli, with
   ALGCL_NO_SERVER set), and the same command as a user runs it, served by the server that an
   earlier render started (`algcl.server.start_in_background`; algcl-served: the client's whole
-  process; the benchmark's first, untimed render starts it, and the benchmark stops it at the end);
+  process; the benchmark's first two renders, untimed, start it, and it is stopped at the end);
 * povray: POV-Ray's ``polynomial`` object with P's exact coefficients (printed from
   `CompiledSurface.exact_polynomial` as doubles), ``clipped_by`` and ``bounded_by`` algcl's clip
   sphere, algcl's camera written as POV's location, direction, right and up vectors (so the picture
@@ -258,22 +258,26 @@ def timed(command: list[str], cwd: str, env: dict | None = None) -> float:
 
 
 def start_server(cli: str, work: str, idle: float = 3600) -> tuple[dict, object]:
-    """Start the server a render in its own process starts, as a user's first `algcl render` does
-    (one untimed 8x8 render, ALGCL_NO_SERVER unset), and wait until it listens: the environment of
-    the renders it serves, and a function that stops it."""
+    """Start the server that renders start, as a user's second `algcl render` in a row does (two
+    untimed 8x8 renders, ALGCL_NO_SERVER unset; one already running for these settings is stopped
+    first), and wait until it listens: the environment of the renders it serves, and a function that
+    stops it."""
     from algcl.server import socket_path
 
     env = {k: v for k, v in os.environ.items() if k != "ALGCL_NO_SERVER"}
+    subprocess.run([cli, "serve", "--stop"], capture_output=True, env=env)
     log = socket_path(env).with_suffix(".log")
     with contextlib.suppress(OSError):
         log.unlink()
-    timed([cli, "render", "sphere", "--size", "8x8", "-o", os.path.join(work, "start-server.png")], work,
-          {**env, "ALGCL_SERVER_IDLE": str(idle)})
+    for _ in range(2):
+        timed([cli, "render", "sphere", "--size", "8x8", "-o", os.path.join(work, "start-server.png")], work,
+              {**env, "ALGCL_SERVER_IDLE": str(idle)})
     deadline = time.monotonic() + 60
     while not (log.exists() and "algcl: serving render at" in log.read_text()):
         if time.monotonic() > deadline:
             raise SystemExit(f"no server started by `algcl render` within 60 s (its log: {log}; none starts "
-                             "where ALGCL_SERVER_IDLE is 0 or two of the user's other servers run)")
+                             "where ALGCL_SERVER_IDLE is 0, a setting names a relative path, or two of the "
+                             "user's other servers run)")
         time.sleep(0.05)
     return env, lambda: subprocess.run([cli, "serve", "--stop"], capture_output=True, env=env)
 
@@ -435,7 +439,7 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     stop = None
     if "algcl-served" in args.tools and shutil.which("algcl"):
-        # The server a first render starts, for the algcl-served rounds, ended with the benchmark.
+        # The server renders start, for the algcl-served rounds, ended with the benchmark.
         with tempfile.TemporaryDirectory(prefix="algcl-peers-") as work:
             stop = start_server(shutil.which("algcl"), work)[1]
     try:

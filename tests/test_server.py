@@ -3,11 +3,13 @@ process writes, says the same, ends with the same status; a client whose setting
 finds no live server, runs the command itself."""
 
 import os
+import queue
 import shutil
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import pytest
@@ -34,22 +36,28 @@ def _algcl(args, cwd, env, **extra):
 class Server:
     """An `algcl serve` process; its log lines read as they come."""
 
-    def __init__(self, env, cwd, idle=120):
+    def __init__(self, env, cwd, idle=120, proc=None):
         command = [sys.executable, "-m", "algcl.cli", "serve", "--idle", str(idle)]
-        self.proc = subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE, text=True)
-        first = self.proc.stderr.readline()
-        assert first.startswith("algcl: serving render at "), first + self.proc.stderr.read()
-        self.socket = first.split(" at ")[1].split(" until ")[0]
+        self.proc = proc or subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.DEVNULL,
+                                             stderr=subprocess.PIPE, text=True)
+        self.lines = queue.Queue()
+        threading.Thread(target=lambda: [self.lines.put(x) for x in self.proc.stderr], daemon=True).start()
+        if proc is None:
+            first = self.line()
+            assert first.startswith("algcl: serving render at "), first
+            self.socket = first.split(" at ")[1].split(" until ")[0]
 
-    def line(self) -> str:
-        return self.proc.stderr.readline().strip()
+    def line(self, timeout: float = 120) -> str:
+        """The server's next log line; an AssertionError where none comes within *timeout* seconds."""
+        try:
+            return self.lines.get(timeout=timeout).strip()
+        except queue.Empty:
+            raise AssertionError(f"no line from the server within {timeout} s") from None
 
     def close(self):
         if self.proc.poll() is None:
             self.proc.kill()
         self.proc.wait(30)
-        self.proc.stderr.close()
 
 
 @pytest.fixture
@@ -206,6 +214,7 @@ def test_a_socket_path_too_long_is_refused_by_the_server_and_passed_over_by_clie
 def _log_with(log, words: str, seconds: float = 120) -> str:
     """The server's log once it holds *words* (waiting up to *seconds*)."""
     deadline = time.monotonic() + seconds
+    text = ""
     while time.monotonic() < deadline:
         text = log.read_text() if log.exists() else ""
         if words in text:
@@ -222,7 +231,18 @@ def _ended(sock, seconds: float = 60) -> bool:
     return not sock.exists()
 
 
-def test_a_render_in_its_own_process_starts_a_detached_server_that_serves_the_next(env, tmp_path):
+def _seen(env):
+    """The socket, and a mark as if a render with *env*'s settings had just run in its own process
+    (the second such render within ALGCL_SERVER_IDLE starts a server)."""
+    from algcl.server import _make_folder, socket_path
+
+    _make_folder(env)
+    sock = socket_path(env)
+    sock.with_suffix(".seen").touch()
+    return sock
+
+
+def test_a_second_render_in_its_own_process_starts_a_detached_server_that_serves_the_next(env, tmp_path):
     import OpenImageIO as oiio
 
     from algcl.server import socket_path
@@ -233,14 +253,22 @@ def test_a_render_in_its_own_process_starts_a_detached_server_that_serves_the_ne
     work = tmp_path / "work"
     work.mkdir()
     args = [sys.executable, "-m", "algcl.cli", "render", "sphere", "--size", "48x32"]
-    # Read through pipes, the render ends when its own process does: the server holds no end of them.
-    first = subprocess.Popen([*args, "-o", "own.png"], cwd=work, env=auto, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True, umask=0o022)
-    out, err = first.communicate(timeout=300)
-    assert first.returncode == 0 and err.startswith("own.png: 48x32, "), err
+    one_off = _algcl(["render", "sphere", "--size", "8x8", "-o", "first.png"], work, auto)
+    assert one_off.returncode == 0 and not log.exists()  # a one-off render leaves nothing behind
+    # The second starts one. Read through pipes, it ends when its own process does, and the server
+    # holds nothing of its: not its output, nor a file it was given (a lock's, another pipe's).
+    keep_r, keep_w = os.pipe()
+    second = subprocess.Popen([*args, "-o", "own.png"], cwd=work, env=auto, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, umask=0o022, pass_fds=(keep_w,))
+    os.close(keep_w)
+    out, err = second.communicate(timeout=300)
+    assert second.returncode == 0 and err.startswith("own.png: 48x32, "), err
     text = _log_with(log, "algcl: serving render at")
     pid = int(text.split("(process ")[1].split(")")[0])
     try:
+        import select
+
+        assert select.select([keep_r], [], [], 30)[0] and os.read(keep_r, 1) == b""
         assert os.getsid(pid) == pid != os.getsid(0)  # a session of its own: no terminal, no job
         if os.path.isdir(f"/proc/{pid}"):
             assert os.readlink(f"/proc/{pid}/cwd") == "/"
@@ -263,15 +291,12 @@ def test_a_render_in_its_own_process_starts_a_detached_server_that_serves_the_ne
         assert again.returncode == 0
         assert _log_with(log, "-o again.png").count("algcl: serving render at") == 1
     finally:
+        os.close(keep_r)
         _algcl(["serve", "--stop"], work, auto)
     assert _ended(sock)
 
 
 def test_no_server_is_started_after_a_failure_or_where_the_settings_say_none(env, tmp_path):
-    from algcl.server import socket_path
-
-    sock = socket_path(env)
-    log = sock.with_suffix(".log")
     cases = [(["render", "no-such-surface", "-o", "x.png"], {"ALGCL_SERVER_IDLE": "60"}, 1),
              (["render", "sphere", "--size", "0x3", "-o", "x.png"], {"ALGCL_SERVER_IDLE": "60"}, 2),
              (["surfaces"], {"ALGCL_SERVER_IDLE": "60"}, 0),
@@ -279,32 +304,42 @@ def test_no_server_is_started_after_a_failure_or_where_the_settings_say_none(env
              (["render", "sphere", "--size", "8x8", "-o", "b.png"],
               {"ALGCL_SERVER_IDLE": "60", "ALGCL_NO_SERVER": "1"}, 0)]
     for argv, extra, status in cases:
+        sock = _seen({**env, **extra})
         done = _algcl(argv, tmp_path, env, **extra)
         assert done.returncode == status, (argv, extra, done.stderr)
         # The server would have been started, and its log opened, before the process ended.
-        assert not log.exists() and not sock.exists(), (argv, extra)
+        assert not sock.with_suffix(".log").exists() and not sock.exists(), (argv, extra)
     assert not (tmp_path / "x.png").exists()
-    for bad in ("x", "-1", "inf", "nan"):
+    # A setting that names a folder by a relative path: each folder's would differ.
+    for _ in range(3):
+        done = _algcl(["render", "sphere", "--size", "8x8", "-o", "r.png"], tmp_path, env, TMPDIR="rel",
+                      ALGCL_SERVER_IDLE="60")
+        assert done.returncode == 0 and not (tmp_path / "rel").exists()
+    for bad in ("x", "-1", "inf", "nan", "1e10"):
         done = _algcl(["render", "sphere", "--size", "8x8", "-o", "c.png"], tmp_path, env,
                       ALGCL_SERVER_IDLE=bad)
         assert done.returncode == 1 and done.stderr == (
-            f"algcl: error: ALGCL_SERVER_IDLE must be a number of seconds, 0 or more (0: start no server), "
-            f"not {bad!r}\n")
-    assert not (tmp_path / "c.png").exists() and not log.exists()
+            f"algcl: error: ALGCL_SERVER_IDLE must be a number of seconds from 0 to 1e+07 (0: start no "
+            f"server), not {bad!r}\n")
+        assert _algcl(["surfaces"], tmp_path, env, ALGCL_SERVER_IDLE=bad).returncode == 0
+    assert not (tmp_path / "c.png").exists()
+    for bad in ("0", "-1", "1e10", "nan"):
+        done = _algcl(["serve", "--idle", bad], tmp_path, env)
+        assert done.returncode == 1
+        assert "--idle must be a positive number of seconds up to 1e+07" in done.stderr
+    assert "--all goes with --stop" in _algcl(["serve", "--all"], tmp_path, env).stderr
 
 
 def test_a_started_server_ends_after_its_idle_time(env, tmp_path):
-    from algcl.server import socket_path
-
-    sock = socket_path(env)
-    done = _algcl(["render", "sphere", "--size", "8x8", "-o", "a.png"], tmp_path, env,
-                  ALGCL_SERVER_IDLE="0.5")
-    assert done.returncode == 0
-    assert "until 0.5 s pass" in _log_with(sock.with_suffix(".log"), "algcl: idle: the server ends")
+    auto = {**env, "ALGCL_SERVER_IDLE": "3"}
+    sock = _seen(auto)
+    assert _algcl(["render", "sphere", "--size", "8x8", "-o", "a.png"], tmp_path, auto).returncode == 0
+    assert "until 3 s pass" in _log_with(sock.with_suffix(".log"), "algcl: idle: the server ends")
     assert _ended(sock)
 
 
-def test_servers_started_at_once_leave_one_and_a_render_that_comes_while_it_loads_waits(env, tmp_path):
+def test_servers_started_at_once_leave_one_and_a_render_that_comes_while_it_loads_runs_by_itself(env,
+                                                                                                  tmp_path):
     from algcl.server import socket_path
 
     sock = socket_path(env)
@@ -326,30 +361,35 @@ def test_servers_started_at_once_leave_one_and_a_render_that_comes_while_it_load
                     p.kill()
                 p.wait(30)
                 p.stderr.close()
-    # The socket is there before numpy and the device are loaded: a render that finds it then waits.
-    proc = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+    # The socket is there, and the server busy, before numpy and the device are loaded: a render that
+    # comes then runs in its own process at once; one after the server says it serves is served.
+    from algcl.server import _locked_by_another
+
+    s = Server(env, tmp_path, proc=subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                                                    stderr=subprocess.PIPE, text=True))
     try:
-        while not sock.exists():
-            assert proc.poll() is None
-            time.sleep(0.005)
+        while not (sock.exists() and _locked_by_another(sock.with_suffix(".busy"))):
+            assert s.proc.poll() is None
+            time.sleep(0.002)
+        began = time.monotonic()
         done = _algcl(["render", "sphere", "--size", "8x8", "-o", "early.png"], tmp_path, env)
-        assert done.returncode == 0
-        lines = [proc.stderr.readline() for _ in range(2)]
-        assert lines[0].startswith("algcl: serving render at")
-        assert lines[1].startswith("algcl: served 'render sphere --size 8x8 -o early.png'"), lines
+        assert done.returncode == 0 and (tmp_path / "early.png").exists()
+        assert s.line().startswith("algcl: serving render at")
+        assert _algcl(["render", "sphere", "--size", "8x8", "-o", "late.png"], tmp_path, env).returncode == 0
+        assert s.line().startswith("algcl: served 'render sphere --size 8x8 -o late.png'")  # not early.png
+        assert time.monotonic() - began < 60
     finally:
         _algcl(["serve", "--stop"], tmp_path, env)
-        proc.wait(60)
-        proc.stderr.close()
+        s.close()
 
 
 def test_no_server_is_started_where_the_user_runs_enough_already(env, tmp_path):
-    from algcl.server import MAX_STARTED_SERVERS, socket_path
+    from algcl.server import MAX_STARTED_SERVERS
 
     others = [Server({**env, "ALGCL_SOLVER_NOTE": str(i)}, tmp_path) for i in range(MAX_STARTED_SERVERS)]
     auto = {**env, "ALGCL_SERVER_IDLE": "60"}
-    log = socket_path(auto).with_suffix(".log")
+    sock = _seen(auto)
+    log = sock.with_suffix(".log")
     try:
         done = _algcl(["render", "sphere", "--size", "8x8", "-o", "a.png"], tmp_path, auto)
         assert done.returncode == 0 and not log.exists()
@@ -357,8 +397,40 @@ def test_no_server_is_started_where_the_user_runs_enough_already(env, tmp_path):
         done = _algcl(["render", "sphere", "--size", "8x8", "-o", "b.png"], tmp_path, auto)
         assert done.returncode == 0
         _log_with(log, "algcl: serving render at")
+        # --stop --all ends each of them; one that takes no request (stopped) gets SIGTERM.
+        others[0].proc.send_signal(signal.SIGSTOP)
+        stopped = _algcl(["serve", "--stop", "--all"], tmp_path, auto)
+        assert stopped.returncode == 0 and stopped.stderr == ""
+        others[0].proc.send_signal(signal.SIGCONT)
+        assert others[0].proc.wait(60) == 0 and _ended(sock)
+        assert "no server runs for this user" in _algcl(["serve", "--stop", "--all"], tmp_path, auto).stderr
     finally:
         for s in others:
             s.close()
         _algcl(["serve", "--stop"], tmp_path, auto)
-    assert _ended(socket_path(auto))
+
+
+def test_a_client_that_hangs_up_stops_the_render_it_was_sent(env, tmp_path):
+    from algcl.server import _locked_by_another, socket_path
+
+    server = Server(env, tmp_path)
+    busy = socket_path(env).with_suffix(".busy")
+    try:
+        client = subprocess.Popen([sys.executable, "-m", "algcl.cli", "render", "chmutov-16", "--size",
+                                   "4096x4096", "--solver", "sturm", "-o", "big.png"], cwd=tmp_path, env=env,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        while not _locked_by_another(busy):  # the server took the request
+            assert client.poll() is None
+            time.sleep(0.002)
+        client.send_signal(signal.SIGINT)
+        out, err = client.communicate(timeout=120)
+        assert client.returncode == 130 and "the server stops the render it was sent" in err
+        line = server.line()
+        assert line.startswith("algcl: served 'render chmutov-16")
+        assert line.endswith("status 130; the client hung up")
+        assert not (tmp_path / "big.png").exists() and not list(tmp_path.glob(".big*"))
+        # The server goes on.
+        assert _algcl(["render", "sphere", "--size", "8x8", "-o", "s.png"], tmp_path, env).returncode == 0
+        assert server.line().endswith("status 0")
+    finally:
+        server.close()
