@@ -607,7 +607,7 @@ def run() -> None:
 
     global _own_process
     _own_process = True
-    from .server import auto_idle_seconds, forward, start_in_background
+    from .server import auto_idle_seconds, command_socket, forward, start_in_background
 
     environ = dict(os.environ)  # as the command found it: the settings a server for it must have
     argv = sys.argv[1:]
@@ -618,11 +618,15 @@ def run() -> None:
             print(f"algcl: error: {exc}", file=sys.stderr)
             sys.exit(1)
     began = time.time()
-    served = forward(argv)  # a server for this environment's settings runs the command
+    try:
+        path = command_socket(argv, environ)  # before any library loads: the process's own settings
+    except OSError:
+        path = None
+    served = forward(argv, path)  # a server for this environment's settings runs the command
     status = main() if served is None else served
     if served is None and status == 0:
         try:
-            start_in_background(argv, environ, began)
+            start_in_background(path, environ, began)
         except (Exception, KeyboardInterrupt):  # noqa: BLE001 - optional: the command itself is done
             pass
     try:

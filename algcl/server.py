@@ -59,6 +59,7 @@ import json
 import os
 import socket
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -66,13 +67,13 @@ from .version import __version__
 
 # Environment variables that change what a command does: algcl's own, Python's, pyopencl's,
 # OpenImageIO's and its colour configuration's, and those of the OpenCL loader and implementations
-# (PoCL, Intel's CPU runtime and TBB, NVIDIA's, Mesa's, AMD's ROCm, oneAPI's level zero) and of the
-# libraries numpy starts. A server serves only clients with the same values of every one (the
-# socket's name hashes them).
+# (PoCL, Intel's CPU runtime and TBB, NVIDIA's, Mesa's, AMD's ROCm, oneAPI's level zero), of the
+# libraries numpy starts, and the locale (a surface file's encoding). A server serves only clients
+# with the same values of every one (the socket's name hashes them).
 SETTINGS_PREFIXES = ("ALGCL_", "PYTHON", "PYOPENCL_", "OPENIMAGEIO_", "OCIO", "POCL_", "OCL_", "OPENCL_",
                      "CL_CONFIG_", "DPCPP_", "SYCL_", "ONEAPI_", "ZE_", "TBB_", "CUDA_", "RUSTICL_", "MESA_",
                      "HSA_", "ROCR_", "GPU_", "AMD_", "OPENBLAS_", "OMP_", "TMPDIR", "HOME", "XDG_CACHE_HOME",
-                     "XDG_RUNTIME_DIR", "LD_LIBRARY_PATH", "LD_PRELOAD")
+                     "XDG_RUNTIME_DIR", "LD_LIBRARY_PATH", "LD_PRELOAD", "LANG", "LC_")
 # Settings of the server itself, or of Python's that change no command's result: not in the name.
 # ALGCL_EVERY_PLATFORM: a server lists every platform anyway (`_warm`).
 NOT_SETTINGS = ("ALGCL_NO_SERVER", "ALGCL_SERVER_IDLE", "ALGCL_EVERY_PLATFORM", "PYTHONDONTWRITEBYTECODE",
@@ -131,9 +132,17 @@ def relative_setting(environ: dict) -> str | None:
     for name, value in sorted(environ.items()):
         if not name.startswith(SETTINGS_PREFIXES) or name in NOT_SETTINGS:
             continue
-        if name in PATH_SETTINGS or name.endswith(PATH_SUFFIXES):
-            if any(part and not os.path.isabs(part) for part in value.split(os.pathsep)):
-                return f"{name}={value}"
+        if not (name in PATH_SETTINGS or name.endswith(PATH_SUFFIXES)):
+            continue
+        parts = value.split(os.pathsep)
+        if name in ("LD_LIBRARY_PATH", "PYTHONPATH") and len(parts) > 1 and "" in parts:
+            return f"{name}={value}"  # an empty entry is the current folder
+        for part in parts:
+            if not part or os.path.isabs(part) or "://" in part:  # a URL (OCIO's ocio://) is no path
+                continue
+            if name.endswith("_FILENAMES") and "/" not in part:
+                continue  # a library's bare name: the dynamic loader's search, not the folder
+            return f"{name}={value}"
     return None
 
 
@@ -162,7 +171,9 @@ def _modification_times(folder: Path) -> list:
 
 def _process_settings() -> list:
     """What the process inherits besides its environment that changes a render: the CPUs it may run
-    on, its groups, its priority, its limits and (Linux) its control groups."""
+    on, its groups, its priority and its limits. Read at the process's start, before any library
+    loads (an OpenMP runtime may bind the thread to one CPU as it loads). Not the control group's
+    name, which differs from one terminal to the next (systemd's scopes)."""
     found: list = []
     with contextlib.suppress(AttributeError, OSError):
         found.append(sorted(os.sched_getaffinity(0)))
@@ -174,16 +185,16 @@ def _process_settings() -> list:
         found.append([resource.getrlimit(getattr(resource, name)) for name in
                       ("RLIMIT_AS", "RLIMIT_CPU", "RLIMIT_FSIZE", "RLIMIT_NOFILE", "RLIMIT_DATA")
                       if hasattr(resource, name)])
-    with contextlib.suppress(OSError):
-        found.append(Path("/proc/self/cgroup").read_text())
     return found
 
 
 def _python_flags() -> list[str]:
     """The command-line flags of this Python that change which modules it imports or how they run
-    (-O, -OO, -s, -S, -E, -I, -P): a server runs with them too."""
+    (-O, -OO, -s, -S, -E, -I, -P, -X utf8): a server runs with them too."""
     f = sys.flags
     flags = ["-" + "O" * f.optimize] if f.optimize else []
+    if f.utf8_mode and os.environ.get("PYTHONUTF8") != "1":
+        flags += ["-X", "utf8"]
     for name, flag in (("no_user_site", "-s"), ("no_site", "-S"), ("ignore_environment", "-E"),
                        ("isolated", "-I"), ("safe_path", "-P")):
         if getattr(f, name, 0) and not (flag in ("-s", "-E", "-P") and f.isolated):
@@ -206,22 +217,31 @@ def _site_folder_times() -> list:
     return found
 
 
-def socket_path(environ: dict | None = None) -> Path:
-    """Where the server for a process with these settings (default: this process's environment)
-    listens: the hash of algcl's version and folder, the Python, `SETTINGS_PREFIXES`' values, the
-    process's own settings (`_process_settings`), the modification times of `watched_folders`' files
-    and of the folders Python imports from (an install or removal changes them)."""
+def settings_key(environ: dict | None = None) -> str:
+    """The settings a server must share with its clients that do not change while a process runs:
+    algcl's version and folder, the Python, `SETTINGS_PREFIXES`' values in *environ* (default: this
+    process's environment) and the process's own (`_process_settings`)."""
     environ = os.environ if environ is None else environ
     settings = sorted((k, v) for k, v in environ.items()
                       if k.startswith(SETTINGS_PREFIXES) and k not in NOT_SETTINGS)
-    times = [_modification_times(folder) for folder in watched_folders(environ)]
-    times.append(_site_folder_times())
     # The Python: its environment (a venv's prefix), its interpreter whichever name ran it (a console
     # script's python3 and `python -m`'s python are the same one), its version and its flags.
     python = [sys.prefix, os.path.realpath(sys.executable), sys.version, _python_flags()]
-    key = json.dumps([__version__, str(Path(__file__).resolve().parent), python, settings, times,
-                      _process_settings()])
-    return _folder(environ) / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.sock"
+    return json.dumps([__version__, str(Path(__file__).resolve().parent), python, settings,
+                       _process_settings()])
+
+
+def socket_path(environ: dict | None = None, key: str | None = None) -> Path:
+    """Where the server for a process with these settings (default: this process's environment; *key*:
+    its `settings_key`, computed where not given) listens: the hash of the key and of the modification
+    times of `watched_folders`' files and of the folders packages are installed in (an install or
+    removal changes them)."""
+    environ = os.environ if environ is None else environ
+    key = settings_key(environ) if key is None else key
+    times = [_modification_times(folder) for folder in watched_folders(environ)]
+    times.append(_site_folder_times())
+    text = json.dumps([key, times])
+    return _folder(environ) / f"{hashlib.sha256(text.encode()).hexdigest()[:24]}.sock"
 
 
 def _locked_by_another(lock: Path) -> bool:
@@ -267,23 +287,36 @@ def _send(path: Path, request: dict) -> dict:
     return json.loads(reply)
 
 
-def _may_use_a_server(argv: list[str], environ: dict) -> bool:
-    """Whether the command *argv*, with *environ*, may be served or start a server at all."""
-    return (SUPPORTED and bool(argv) and argv[0] in SERVED_COMMANDS
-            and environ.get("ALGCL_NO_SERVER", "0") in ("", "0") and relative_setting(environ) is None)
+def command_socket(argv: list[str], environ: dict) -> Path | None:
+    """The socket of the server for the command *argv* with the environment *environ* (this process's,
+    at its start), or None where the command is not one served, ``ALGCL_NO_SERVER`` is set or a
+    setting names a relative path (`relative_setting`)."""
+    if not (SUPPORTED and argv and argv[0] in SERVED_COMMANDS):
+        return None
+    if environ.get("ALGCL_NO_SERVER", "0") not in ("", "0") or relative_setting(environ) is not None:
+        return None
+    return socket_path(environ)
 
 
-def forward(argv: list[str]) -> int | None:
-    """Run the command *argv* on a server for this process's settings, printing its output: its exit
-    status, or None where no server takes it (the caller runs the command itself)."""
-    if not _may_use_a_server(argv, os.environ):
+def forward(argv: list[str], path: Path | None) -> int | None:
+    """Run the command *argv* on the server at *path* (`command_socket`), printing its output: its
+    exit status, or None where no server takes it (the caller runs the command itself): none runs,
+    it is loading or serving (``.busy``), another client is talking to it (``.client``), or it does
+    not take the request within `ACK_SECONDS`."""
+    import fcntl
+
+    if path is None:
         return None
     try:
-        path = socket_path()
         if not path.exists() or not _folder_is_private(path.parent):
             return None
         if _locked_by_another(path.with_suffix(".busy")):
             return None  # loading, or serving another: this process is quicker on its own
+        client = os.open(path.with_suffix(".client"), os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(client, fcntl.LOCK_EX | fcntl.LOCK_NB)  # clients that come together: one is served
         umask = os.umask(0o077)  # reading the umask means setting it; put it straight back
         os.umask(umask)
         reply = _send(path, {"argv": argv, "cwd": os.getcwd(), "umask": umask})
@@ -294,6 +327,8 @@ def forward(argv: list[str]) -> int | None:
         print("algcl: interrupted; the server stops the render it was sent (nothing is written unless it "
               "had finished)", file=sys.stderr)
         return 130
+    finally:
+        os.close(client)  # and its lock
     sys.stdout.write(out)
     sys.stderr.write(err)
     return status
@@ -444,12 +479,13 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
         raise AlgclError("algcl serve needs Unix sockets, which this system lacks")
     check_idle(idle, "--idle")
     environ = dict(os.environ)  # the settings: a request may change the process's own environment
+    key = settings_key(environ)  # before any library loads (`_process_settings`)
     bad = relative_setting(environ)
     if bad is not None:
         raise AlgclError(f"{bad} is a relative path, and a server serves clients in every folder: "
                          "make it absolute")
     _make_folder(environ)
-    path = socket_path(environ)
+    path = socket_path(environ, key)
     if len(os.fsencode(path)) > MAX_SOCKET_PATH:
         raise AlgclError(f"the socket's path {path} is longer than {MAX_SOCKET_PATH} bytes: set TMPDIR or "
                          "XDG_RUNTIME_DIR to a shorter folder")
@@ -457,18 +493,27 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
         life = _Lock(path.with_suffix(".lock"))  # held until the server ends
     except BlockingIOError:
         raise AlgclError(f"a server for these settings already runs ({path}); "
-                         "`algcl serve --stop` ends it") from None
-    busy = _Busy(path.with_suffix(".busy"))
-    with contextlib.suppress(OSError):
-        os.ftruncate(life.fd, 0)
-        os.write(life.fd, f"{os.getpid()}\n".encode())  # for `stop`, where the socket does not answer
-    with contextlib.suppress(FileNotFoundError):
-        path.unlink()  # a server that died without removing it: the lock was free
+                         "algcl serve --stop ends it") from None
+    ctrl_c: list[bool] = []
+
     def on_term(*_):
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one is enough: the server is ending
         raise _Stop
 
-    previous = signal.signal(signal.SIGTERM, on_term)
+    def on_int(*_):
+        if not _hanging_up.is_set():  # Ctrl-C on the server itself, not a client's hang-up
+            ctrl_c.append(True)
+        raise KeyboardInterrupt
+
+    # Set here, not inherited: a server started from a shell's background job finds SIGINT ignored.
+    previous = signal.signal(signal.SIGTERM, on_term), signal.signal(signal.SIGINT, on_int)
     try:
+        busy = _Busy(path.with_suffix(".busy"))
+        with contextlib.suppress(OSError):
+            os.ftruncate(life.fd, 0)
+            os.write(life.fd, f"{os.getpid()}\n".encode())  # for `stop`, where the socket does not answer
+        with contextlib.suppress(OSError):
+            path.unlink()  # a server that died without removing it: the lock was free
         with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
             try:
                 s.bind(str(path))
@@ -477,21 +522,29 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
             try:
                 with busy:  # a client that comes while the server loads runs by itself
                     s.listen(16)
-                    _warm()
+                    try:
+                        _warm()
+                    except BaseException:
+                        with contextlib.suppress(OSError):
+                            path.with_suffix(".failed").touch(mode=0o600)  # renders start no other soon
+                        raise
                 print(f"algcl: serving render at {path} until {idle:g} s pass without a request "
                       f"(process {os.getpid()})", file=log, flush=True)
-                return _loop(main, s, path, environ, idle, busy, log)
+                return _loop(main, s, path, environ, key, idle, busy, ctrl_c, log)
             finally:
                 with contextlib.suppress(OSError):
                     path.unlink()  # under the life lock: no later server's socket yet
     except (KeyboardInterrupt, _Stop):
         return 0
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        with contextlib.suppress(_Stop, KeyboardInterrupt):
+            signal.signal(signal.SIGTERM, previous[0])
+            signal.signal(signal.SIGINT, previous[1])
         life.release()
 
 
-def _loop(main, s: socket.socket, path: Path, environ: dict, idle: float, busy: _Busy, log) -> int:
+def _loop(main, s: socket.socket, path: Path, environ: dict, key: str, idle: float, busy: _Busy,
+          ctrl_c: list, log) -> int:
     """The server's requests, one at a time, until it ends (its exit status)."""
     import resource
 
@@ -506,9 +559,13 @@ def _loop(main, s: socket.socket, path: Path, environ: dict, idle: float, busy: 
             conn, _ = s.accept()
         except TimeoutError:
             conn = None
-        if socket_path(environ) != path:
-            print("algcl: the settings' files changed (algcl's, Python's packages or the OpenCL loader's): "
-                  "the server ends", file=log, flush=True)
+        except OSError as exc:  # out of file descriptors, say: the clients run by themselves meanwhile
+            print(f"algcl: cannot take a connection: {exc.strerror}", file=log, flush=True)
+            time.sleep(0.5)
+            continue
+        if socket_path(environ, key) != path:  # only the files' times can have changed
+            print("algcl: the settings' files changed (algcl's, the installed packages or the OpenCL "
+                  "loader's): the server ends", file=log, flush=True)
             if conn is not None:
                 conn.close()  # unanswered: the client runs by itself
             return 0
@@ -519,6 +576,8 @@ def _loop(main, s: socket.socket, path: Path, environ: dict, idle: float, busy: 
         if served:
             deadline = time.monotonic() + idle
             _trim(log)
+        if ctrl_c:
+            return 0
         if not go_on:
             return 0
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
@@ -536,16 +595,28 @@ def _trim(log) -> None:
             os.ftruncate(fd, 0)
 
 
-def _watch_for_hang_up(conn: socket.socket, done, lock, hung_up) -> None:
-    """Thread: where the client hangs up (Ctrl-C) before the answer, interrupt the main thread's
-    command as Ctrl-C interrupts a render's own process."""
+# Set by the hang-up watcher just before it interrupts the main thread (the SIGINT handler then knows
+# the interrupt is not Ctrl-C on the server).
+_hanging_up = threading.Event()
+
+
+def _watch_for_hang_up(conn: socket.socket, wake: int, done, lock) -> None:
+    """Thread: where the client hangs up (Ctrl-C) before its answer, interrupt the main thread's
+    command as Ctrl-C interrupts a render's own process. *wake* (a pipe's end) ends the watch."""
     import _thread
     import select
 
+    poll = select.poll()
+    poll.register(conn.fileno(), select.POLLIN | select.POLLHUP)
+    poll.register(wake, select.POLLIN)
     while not done.is_set():
+        events = dict(poll.poll())
+        if wake in events or done.is_set():
+            return
+        if not events:
+            continue
         try:
-            readable = select.select([conn], [], [], 0.1)[0]
-            gone = bool(readable) and conn.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
+            gone = conn.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
         except BlockingIOError:
             gone = False
         except (OSError, ValueError):
@@ -553,18 +624,16 @@ def _watch_for_hang_up(conn: socket.socket, done, lock, hung_up) -> None:
         if gone:
             with lock:
                 if not done.is_set():
-                    hung_up.set()
+                    _hanging_up.set()
                     _thread.interrupt_main()
             return
-        if readable:
-            done.wait(0.1)  # bytes after the request: not a hang-up
+        done.wait(0.1)  # bytes after the request: not a hang-up
 
 
 def _answer(main, conn: socket.socket, log) -> tuple[bool, bool]:
     """Read one request from *conn* and answer it: whether a command was served, and whether the
-    server goes on (False after a stop request)."""
-    import threading
-
+    server goes on (False after a stop request, or after a render its client's hang-up interrupted:
+    the interrupt may have landed anywhere in algcl's state)."""
     conn.settimeout(ACK_SECONDS)
     data = b""
     try:
@@ -583,51 +652,73 @@ def _answer(main, conn: socket.socket, log) -> tuple[bool, bool]:
             if not (os.path.isdir(cwd) and os.access(cwd, os.X_OK)):
                 return False, True  # not taken: the client, which is in that folder, runs by itself
         conn.sendall(ACK)  # a client that gave up waiting has closed: this fails, and it is not run
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return False, True
     if request.get("stop"):
         print("algcl: stopped: the server ends", file=log, flush=True)
         reply = {"status": 0, "stdout": "", "stderr": ""}
     else:
-        done, lock, hung_up = threading.Event(), threading.Lock(), threading.Event()
-        watcher = threading.Thread(target=_watch_for_hang_up, args=(conn, done, lock, hung_up), daemon=True)
-        watcher.start()
-        home, umask = os.getcwd(), os.umask(0o077)
-        os.umask(umask)
+        done, lock = threading.Event(), threading.Lock()
+        wake_r, wake_w = os.pipe()
+        _hanging_up.clear()
         try:
             try:
+                watcher = threading.Thread(target=_watch_for_hang_up, args=(conn, wake_r, done, lock),
+                                           daemon=True)
+                watcher.start()
                 reply = _serve_one(main, request)
             finally:
                 with lock:
                     done.set()
+                os.write(wake_w, b"x")
                 watcher.join()
+                os.close(wake_r)
+                os.close(wake_w)
         except KeyboardInterrupt:  # the hang-up's, landing outside the command's own handling
-            if not hung_up.is_set():
+            if not _hanging_up.is_set():
                 raise
-            os.chdir(home)
-            os.umask(umask)
             reply = {"status": 130, "stdout": "", "stderr": ""}
         argv = request.get("argv")
         command = " ".join(argv) if isinstance(argv, list) and all(isinstance(a, str) for a in argv) else argv
-        ending = "; the client hung up" if hung_up.is_set() else ""
+        ending = "; the client hung up: the server ends" if _hanging_up.is_set() else ""
         print(f"algcl: served {command!r} in {request.get('cwd')!r}: status {reply['status']}{ending}",
               file=log, flush=True)
+        if _hanging_up.is_set():
+            return True, False
     with contextlib.suppress(OSError):  # a client that went away (Ctrl-C) takes no answer
         conn.settimeout(None)
         conn.sendall(json.dumps(reply).encode())
     return not request.get("stop"), not request.get("stop")
 
 
+def _server_pid(lock: Path) -> int | None:
+    """The process id the server holding *lock* wrote there, where that process is an algcl server
+    still (Linux: its command line says so; elsewhere, where /proc is missing, not checked)."""
+    try:
+        pid = int(lock.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None  # a server that has not written it yet
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except FileNotFoundError:
+        return pid if not os.path.isdir("/proc/self") else None
+    except OSError:
+        return None
+    return pid if b"algcl" in command and b"serve" in command else None
+
+
 def stop(every: bool = False) -> int:
     """Ask the server for this process's settings (*every*: each of the user's servers in this
-    folder) to end: how many were running. One that does not take the request (a long render) is
-    sent SIGTERM."""
+    folder) to end: how many were running. One that does not take the request within `ACK_SECONDS`
+    (a long render, or loading) is sent SIGTERM: it ends at once, its client runs the render itself."""
     import signal
 
+    if not SUPPORTED:
+        return 0
     folder = _folder()
-    locks = sorted(folder.glob("*.lock")) if every else [socket_path().with_suffix(".lock")]
     if not _folder_is_private(folder):
         return 0
+    locks = sorted(folder.glob("*.lock")) if every else [socket_path().with_suffix(".lock")]
     count = 0
     for lock in locks:
         if not _locked_by_another(lock):
@@ -636,8 +727,10 @@ def stop(every: bool = False) -> int:
         try:
             _send(lock.with_suffix(".sock"), {"stop": True})
         except (OSError, ValueError):
-            with contextlib.suppress(OSError, ValueError):
-                os.kill(int(lock.read_text().split()[0]), signal.SIGTERM)
+            pid = _server_pid(lock)
+            if pid is not None:
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGTERM)
     return count
 
 
@@ -667,27 +760,30 @@ def auto_idle_seconds(environ: dict | None = None) -> float:
     return seconds
 
 
-def start_in_background(argv: list[str], environ: dict, began: float) -> bool:
-    """After the command *argv* ran in its own process and succeeded, with the environment *environ*
-    (the one it started with, before the command changed any of it), begun at *began* (`time.time`):
-    start a server for those settings in the background, where *argv* may be served
-    (`_may_use_a_server`), none runs, an earlier command with these settings ended here at most
-    `auto_idle_seconds` (which is not 0) before this one began, and
-    fewer than `MAX_STARTED_SERVERS` of the user's others run. Whether one was started. Its output is
-    appended to the socket's name with ``.log``; nothing of this process's is passed to it (open
-    files, terminal, session, folder)."""
+def start_in_background(path: Path | None, environ: dict, began: float) -> bool:
+    """After a command ran in its own process and succeeded, with the environment *environ* (the one
+    it started with, before the command changed any of it), begun at *began* (`time.time`), whose
+    server would listen at *path* (`command_socket`, computed at the process's start; None: the
+    command may use none): start that server in the background, where none runs, an earlier command
+    with these settings ended here at most `auto_idle_seconds` (which is not 0) before this one
+    began, no server for them failed to load within that time (``.failed``), and fewer than
+    `MAX_STARTED_SERVERS` of the user's others run. Whether one was started. Its output is appended
+    to the socket's name with ``.log``; nothing of this process's is passed to it (open files,
+    terminal, session, folder)."""
     from .errors import AlgclError
 
-    if not (_may_use_a_server(argv, environ) and hasattr(os, "posix_spawn") and sys.executable):
+    if path is None or not (hasattr(os, "posix_spawn") and sys.executable):
         return False
     idle = auto_idle_seconds(environ)
     if idle == 0:
         return False
     try:
         folder = _make_folder(environ)
-        path = socket_path(environ)
         if len(os.fsencode(path)) > MAX_SOCKET_PATH or _alive(path):
             return False
+        with contextlib.suppress(OSError):
+            if began - path.with_suffix(".failed").stat().st_mtime <= idle:
+                return False  # it would fail again: the render's own process is the way
         seen = path.with_suffix(".seen")  # the last render with these settings that came here
         try:
             recent = began - seen.stat().st_mtime <= idle
@@ -696,13 +792,33 @@ def start_in_background(argv: list[str], environ: dict, began: float) -> bool:
         seen.touch(mode=0o600)
         if not recent:
             return False  # a one-off render leaves no server behind
-        if sum(_alive(other.with_suffix(".sock")) for other in folder.glob("*.lock")
-               if other != path.with_suffix(".lock")) >= MAX_STARTED_SERVERS:
+        others = [lock for lock in folder.glob("*.lock") if lock != path.with_suffix(".lock")]
+        if sum(_locked_by_another(lock) for lock in others) >= MAX_STARTED_SERVERS:
             return False
+        _sweep(others)
         _spawn_server(path, environ, idle)
     except (OSError, AlgclError):  # the render is done; a server that cannot start changes nothing
         return False
     return True
+
+
+SERVER_FILES = (".lock", ".busy", ".client", ".seen", ".failed", ".log", ".sock")
+
+
+def _sweep(locks: list[Path], age: float = 86400.0) -> None:
+    """Remove the files of servers long gone (none holds the lock, none of the files changed within
+    *age* seconds): every edit of algcl's files or package install gives the settings a new name."""
+    now = time.time()
+    for lock in locks:
+        files = [lock.with_suffix(s) for s in SERVER_FILES]
+        times = []
+        for f in files:
+            with contextlib.suppress(OSError):
+                times.append(f.lstat().st_mtime)
+        if times and now - max(times) > age and not _locked_by_another(lock):
+            for f in files:
+                with contextlib.suppress(OSError):
+                    f.unlink()
 
 
 def _spawn_server(path: Path, environ: dict, idle: float) -> None:
@@ -710,6 +826,8 @@ def _spawn_server(path: Path, environ: dict, idle: float) -> None:
     (`_python_flags`) and the same algcl as this process's (wherever it was imported from, a
     checkout's root included), in a session of its own, in ``/``, its input and output /dev/null,
     its errors appended to the log; every file this process has open for its children closed in it."""
+    import signal
+
     log = os.open(path.with_suffix(".log"), os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
     try:
         if os.fstat(log).st_size > MAX_LOG_BYTES:
@@ -719,16 +837,24 @@ def _spawn_server(path: Path, environ: dict, idle: float) -> None:
         closing = [(os.POSIX_SPAWN_CLOSE, fd) for fd in inherited if fd != log and _inheritable(fd)]
         # sys.path's '' (the folder: the server changes into each client's) goes, and algcl's root
         # comes first where it is not on the path already.
-        code = ("import os, sys; os.setsid(); os.chdir('/'); root = sys.argv.pop(1); "
+        code = ("import os, sys; os.getsid(0) == os.getpid() or os.setsid(); os.chdir('/'); "
+                "root = sys.argv.pop(1); "
                 "sys.path[:] = [p for p in sys.path if p]; root in sys.path or sys.path.insert(0, root); "
                 "from algcl.cli import run; run()")
         root = str(Path(__file__).resolve().parent.parent)
-        os.posix_spawn(sys.executable,
-                       [sys.executable, *_python_flags(), "-c", code, root, "serve", "--idle", repr(idle)],
-                       environ,
-                       file_actions=[(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
-                                     (os.POSIX_SPAWN_OPEN, 1, os.devnull, os.O_WRONLY, 0),
-                                     (os.POSIX_SPAWN_DUP2, log, 2), *closing])
+        argv = [sys.executable, *_python_flags(), "-c", code, root, "serve", "--idle", repr(idle)]
+        actions = [(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
+                   (os.POSIX_SPAWN_OPEN, 1, os.devnull, os.O_WRONLY, 0), (os.POSIX_SPAWN_DUP2, log, 2),
+                   *closing]
+        # Signals this process ignores or blocks (a shell's background job ignores SIGINT) are not
+        # the server's.
+        signals = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT, signal.SIGPIPE}
+        try:
+            os.posix_spawn(sys.executable, argv, environ, file_actions=actions, setsid=True,
+                           setsigdef=signals, setsigmask=())
+        except NotImplementedError:  # no POSIX_SPAWN_SETSID here: the server's os.setsid() does it
+            os.posix_spawn(sys.executable, argv, environ, file_actions=actions, setsigdef=signals,
+                           setsigmask=())
     finally:
         os.close(log)
 

@@ -411,26 +411,46 @@ def test_no_server_is_started_where_the_user_runs_enough_already(env, tmp_path):
 
 
 def test_a_client_that_hangs_up_stops_the_render_it_was_sent(env, tmp_path):
-    from algcl.server import _locked_by_another, socket_path
+    """Also where the server was started by a render that ignored SIGINT (a shell's background job):
+    the server's own handling of it is its own."""
+    from algcl.server import _locked_by_another
 
-    server = Server(env, tmp_path)
-    busy = socket_path(env).with_suffix(".busy")
+    auto = {**env, "ALGCL_SERVER_IDLE": "120"}
+    sock = _seen(auto)
+    log = sock.with_suffix(".log")
+    starter = subprocess.run([sys.executable, "-m", "algcl.cli", "render", "sphere", "--size", "8x8", "-o",
+                              "a.png"], cwd=tmp_path, env=auto, capture_output=True, timeout=300,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert starter.returncode == 0
+    _log_with(log, "algcl: serving render at")
     try:
         client = subprocess.Popen([sys.executable, "-m", "algcl.cli", "render", "chmutov-16", "--size",
-                                   "4096x4096", "--solver", "sturm", "-o", "big.png"], cwd=tmp_path, env=env,
+                                   "4096x4096", "--solver", "sturm", "-o", "big.png"], cwd=tmp_path, env=auto,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        while not _locked_by_another(busy):  # the server took the request
+        while not _locked_by_another(sock.with_suffix(".busy")):  # the server took the request
             assert client.poll() is None
             time.sleep(0.002)
         client.send_signal(signal.SIGINT)
         out, err = client.communicate(timeout=120)
         assert client.returncode == 130 and "the server stops the render it was sent" in err
-        line = server.line()
-        assert line.startswith("algcl: served 'render chmutov-16")
-        assert line.endswith("status 130; the client hung up")
+        text = _log_with(log, "; the client hung up: the server ends")
+        assert "served 'render chmutov-16 --size 4096x4096 --solver sturm -o big.png' in" in text
+        assert "status 130; the client hung up: the server ends" in text
+        assert _ended(sock)
         assert not (tmp_path / "big.png").exists() and not list(tmp_path.glob(".big*"))
-        # The server goes on.
-        assert _algcl(["render", "sphere", "--size", "8x8", "-o", "s.png"], tmp_path, env).returncode == 0
-        assert server.line().endswith("status 0")
     finally:
-        server.close()
+        _algcl(["serve", "--stop"], tmp_path, auto)
+
+
+def test_a_render_that_finds_another_client_talking_to_the_server_runs_by_itself(server, env, tmp_path):
+    import fcntl
+
+    from algcl.server import ACK_SECONDS
+
+    with open(server.socket[:-5] + ".client", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        began = time.monotonic()
+        done = _algcl(["render", "sphere", "--size", "8x8", "-o", "alone.png"], tmp_path, env)
+        assert done.returncode == 0 and time.monotonic() - began < ACK_SECONDS + 30
+    assert _algcl(["render", "sphere", "--size", "8x8", "-o", "served.png"], tmp_path, env).returncode == 0
+    assert server.line().startswith("algcl: served 'render sphere --size 8x8 -o served.png'")  # not alone.png
