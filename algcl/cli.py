@@ -601,8 +601,8 @@ def run() -> None:
     for the thread). A render without ``--device`` lists only the platforms its default device
     needs (`algcl.device.default_only`). Where ``algcl serve`` runs with this environment's settings,
     a render is sent to it instead (`algcl.server`), and this process loads neither numpy nor
-    pyopencl; where none runs, a render that succeeds starts one for the next
-    (`algcl.server.start_in_background`)."""
+    pyopencl; where none runs, a render that succeeds shortly after another with the same settings
+    starts one for the next (`algcl.server.start_in_background`)."""
     import threading
 
     global _own_process

@@ -8,42 +8,46 @@ The rule that keeps a served command the same as one run in its own process: the
 arguments, folder and umask, the server runs `algcl.cli.main` on them in that folder, and the client
 prints the server's stdout and stderr and ends with its exit status. A server serves only the
 processes that would have run the same way on their own: the socket's name (`socket_path`) is a hash
-of algcl's version, folder and files, the Python (its environment, interpreter, version and flags,
-and the folders it imports from), the process's CPU set, groups, priority, limits and control
-groups, and every environment variable algcl, Python, OpenImageIO or an OpenCL implementation reads
-(`SETTINGS_PREFIXES`). A client whose settings differ finds no socket under its own name and runs
-the command itself; so does one whose settings name a folder by a relative path, one that finds no
-server, a server busy with another request (`.busy` locked), or one that does not take the request
-within `ACK_SECONDS`; it says nothing of it either, since a served command and its own are the
-same. A server ends by itself within `CHECK_SECONDS` of its name changing (algcl's files edited, a
-package installed or removed, the OpenCL loader's folder changed), and never takes a request then.
-Only ``render`` is served, one request at a time. ``ALGCL_NO_SERVER=1`` keeps a command in its own
-process. A served render shows no progress bar; Ctrl-C on the client hangs up, and the server stops
-the render there as Ctrl-C stops its own process's (between bands of rows).
+of the settings read at the process's start (`settings_key`: algcl's version and folder, the Python's
+environment, interpreter, version and flags, the process's CPU set, groups, priority and limits, and
+every environment variable algcl, Python, OpenImageIO, an OpenCL implementation or the locale reads,
+`SETTINGS_PREFIXES`) and of the modification times of algcl's files, of the site-packages folders
+and of the OpenCL loader's folders (`watched_folders`). A client whose settings differ finds no
+socket under its own name and runs the command itself; so does one whose settings name a folder by
+a relative path, one that finds no server, a server loading or serving another request (``.busy``
+locked), another client talking to it (``.client`` locked), or a server that does not take the
+request within `ACK_SECONDS`; it says nothing of it either, since a served command and its own are
+the same. A server ends within `CHECK_SECONDS` of its files' times changing (algcl's files edited, a
+package installed or removed, the OpenCL loader's folder changed), and takes no request then. Only
+``render`` is served, one request at a time. A served render shows no progress bar; Ctrl-C on the
+client hangs up, and the server stops the render there as Ctrl-C stops its own process's (between
+bands of rows), then ends (the interrupt may have landed anywhere in algcl's state).
 
 Servers start by themselves: a render that ran in its own process and succeeded, where an earlier
-one with the same settings did too within ``ALGCL_SERVER_IDLE`` seconds, starts one for the next
-ones as it ends (`start_in_background`; sccache's and Gradle's clients start their daemons so). So a
-one-off render leaves nothing behind, and from the third of a series on each is served. The render
-waits for nothing: its output is written first. The server is detached (its own session, no
-terminal, none of the caller's open files: a caller that reads the render's output through pipes,
-or holds a lock, is not kept waiting), runs in ``/``, appends to a log beside its socket (``.log``),
-and ends after ``ALGCL_SERVER_IDLE`` seconds without a request (`AUTO_IDLE_SECONDS` by default) or
-once it has grown past `MAX_SERVER_BYTES`. None starts where `MAX_STARTED_SERVERS` of the user's
-already run. ``ALGCL_SERVER_IDLE=0`` starts none; ``ALGCL_NO_SERVER=1`` neither uses nor starts one.
-``algcl serve`` runs a server in the foreground, logging to the terminal.
+one with the same settings did too at most ``ALGCL_SERVER_IDLE`` seconds before, starts one for the
+next ones as it ends (`start_in_background`; sccache's and Gradle's clients start their daemons so).
+So a one-off render leaves nothing behind, and from the third of a series on each is served. The
+render waits for nothing: its output is written first. The server is detached (its own session, the
+default handling of the signals its starter ignored, no terminal, none of the caller's open files: a
+caller that reads the render's output through pipes, or holds a lock, is not kept waiting), runs in
+``/``, appends to a log beside its socket (``.log``), and ends after ``ALGCL_SERVER_IDLE`` seconds
+without a request (`AUTO_IDLE_SECONDS` by default) or once its memory has peaked past
+`MAX_SERVER_BYTES`. None starts where `MAX_STARTED_SERVERS` of the user's already run, or where one
+for these settings failed to load within that time (``.failed``). ``ALGCL_SERVER_IDLE=0`` starts
+none; ``ALGCL_NO_SERVER=1`` neither uses nor starts one. ``algcl serve`` runs a server in the
+foreground, logging to the terminal.
 
-A server holds its ``.lock`` file locked for its whole life (which is how clients, starters and
-``algcl serve --stop`` tell a live server from a socket left behind, without a connection) and its
-``.busy`` file while it loads and while it serves a request. It binds its socket before it loads
-numpy and the device, so a render that comes meanwhile runs in its own process at once instead of
-starting another server.
+A server holds its ``.lock`` file locked for its whole life, with its process id in it (which is
+how clients, starters and ``algcl serve --stop`` tell a live server from a socket left behind,
+without a connection), and its ``.busy`` file while it loads and while it serves a request. It binds
+its socket before it loads numpy and the device.
 
 The socket lives in a folder of the user's own under $XDG_RUNTIME_DIR, else $TMPDIR or /tmp, mode
 0700, which the client and the server refuse where it is a link, another user owns it or others may
 enter it. A server ends after ``--idle`` seconds without a request (10 minutes by default), with
-``algcl serve --stop`` (``--all``: every server of the user's in that folder), on SIGTERM or on
-Ctrl-C; it removes its socket as it goes.
+``algcl serve --stop`` (``--all``: every server of the user's in that folder; SIGTERM to one that
+does not take the request), on SIGTERM or on Ctrl-C; it removes its socket as it goes. The files of
+servers long gone are swept when a server starts (`_sweep`).
 
 >>> socket_path({"ALGCL_CACHE_DIR": "/a"}) == socket_path({"ALGCL_CACHE_DIR": "/b"})
 False
