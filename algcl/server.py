@@ -136,13 +136,13 @@ def relative_setting(environ: dict) -> str | None:
     for name, value in sorted(environ.items()):
         if not name.startswith(SETTINGS_PREFIXES) or name in NOT_SETTINGS:
             continue
-        if not (name in PATH_SETTINGS or name.endswith(PATH_SUFFIXES)):
-            continue
+        if not (name in PATH_SETTINGS or name.endswith(PATH_SUFFIXES)) or "://" in value:
+            continue  # not a path, or a URL (OCIO's ocio://)
         parts = value.split(os.pathsep)
         if name in ("LD_LIBRARY_PATH", "PYTHONPATH") and len(parts) > 1 and "" in parts:
             return f"{name}={value}"  # an empty entry is the current folder
         for part in parts:
-            if not part or os.path.isabs(part) or "://" in part:  # a URL (OCIO's ocio://) is no path
+            if not part or os.path.isabs(part):
                 continue
             if name.endswith("_FILENAMES") and "/" not in part:
                 continue  # a library's bare name: the dynamic loader's search, not the folder

@@ -454,3 +454,52 @@ def test_a_render_that_finds_another_client_talking_to_the_server_runs_by_itself
         assert done.returncode == 0 and time.monotonic() - began < ACK_SECONDS + 30
     assert _algcl(["render", "sphere", "--size", "8x8", "-o", "served.png"], tmp_path, env).returncode == 0
     assert server.line().startswith("algcl: served 'render sphere --size 8x8 -o served.png'")  # not alone.png
+
+
+def test_relative_settings_are_found_and_urls_bare_library_names_and_absolute_paths_are_not():
+    from algcl.server import relative_setting
+
+    assert relative_setting({"TMPDIR": "tmp"}) == "TMPDIR=tmp"
+    assert relative_setting({"POCL_CACHE_DIR": "./c"}) == "POCL_CACHE_DIR=./c"
+    assert relative_setting({"PYTHONPATH": "/a:b"}) == "PYTHONPATH=/a:b"
+    assert relative_setting({"LD_LIBRARY_PATH": "/a::/b"}) == "LD_LIBRARY_PATH=/a::/b"  # '' is the folder
+    assert relative_setting({"OCL_ICD_FILENAMES": "lib/libpocl.so"}) == "OCL_ICD_FILENAMES=lib/libpocl.so"
+    for fine in ({"OCL_ICD_FILENAMES": "libpocl.so.2:/opt/libintelocl.so"}, {"OCIO": "ocio://default"},
+                 {"HOME": "/root", "TMPDIR": "/tmp", "LD_LIBRARY_PATH": "/a:/b"}, {"ALGCL_LANES": "auto"},
+                 {"SOME_DIR": "rel"}, {"ALGCL_NO_SERVER": "x/y"}, {"LD_LIBRARY_PATH": ""}):
+        assert relative_setting(fine) is None, fine
+
+
+def test_a_started_server_s_files_a_failed_load_and_old_files(env, tmp_path):
+    """A recent `.failed` starts no server; `_sweep` removes the files of servers gone for a day,
+    not a live one's nor recent ones; `--stop`'s SIGTERM goes only to a process that is a server."""
+    import fcntl
+
+    from algcl.server import SERVER_FILES, _make_folder, _server_pid, _sweep, socket_path, start_in_background
+
+    auto = {**env, "ALGCL_SERVER_IDLE": "60"}
+    folder = _make_folder(auto)
+    sock = _seen(auto)
+    sock.with_suffix(".failed").touch()
+    assert not start_in_background(sock, auto, time.time()) and not sock.with_suffix(".log").exists()
+    old, held, recent = (folder / f"{name}.lock" for name in ("old", "held", "recent"))
+    for lock in (old, held, recent):
+        for suffix in SERVER_FILES:
+            lock.with_suffix(suffix).touch()
+    for lock in (old, held):
+        for suffix in SERVER_FILES:
+            os.utime(lock.with_suffix(suffix), (time.time() - 2 * 86400,) * 2)
+    with open(held) as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        _sweep([old, held, recent])
+    assert not any(old.with_suffix(x).exists() for x in SERVER_FILES)
+    assert all(held.with_suffix(x).exists() and recent.with_suffix(x).exists() for x in SERVER_FILES)
+    lock = folder / "pid.lock"
+    for text in ("", "x", f"{os.getpid()}"):  # nothing yet, nonsense, a process that is no server
+        lock.write_text(text)
+        assert _server_pid(lock) is None
+    server = Server(env, tmp_path)
+    try:
+        assert _server_pid(socket_path(env).with_suffix(".lock")) == server.proc.pid
+    finally:
+        server.close()
