@@ -173,14 +173,20 @@ def _modification_times(folder: Path) -> list:
         return [(str(folder), None)]
 
 
+_start_cpus: set | None = None  # the CPU set at the process's start: a server it starts gets it too
+
+
 def _process_settings() -> list:
     """What the process inherits besides its environment that changes a render: the CPUs it may run
     on, its groups, its priority and its limits. Read at the process's start, before any library
     loads (an OpenMP runtime may bind the thread to one CPU as it loads). Not the control group's
     name, which differs from one terminal to the next (systemd's scopes)."""
+    global _start_cpus
     found: list = []
     with contextlib.suppress(AttributeError, OSError):
-        found.append(sorted(os.sched_getaffinity(0)))
+        if _start_cpus is None:
+            _start_cpus = os.sched_getaffinity(0)
+        found.append(sorted(_start_cpus))
     with contextlib.suppress(AttributeError, OSError):
         found += [sorted(os.getgroups()), os.getpriority(os.PRIO_PROCESS, 0)]
     with contextlib.suppress(ImportError, OSError, ValueError):
@@ -197,7 +203,7 @@ def _python_flags() -> list[str]:
     (-O, -OO, -s, -S, -E, -I, -P, -X utf8): a server runs with them too."""
     f = sys.flags
     flags = ["-" + "O" * f.optimize] if f.optimize else []
-    if f.utf8_mode and os.environ.get("PYTHONUTF8") != "1":
+    if f.utf8_mode and (f.ignore_environment or os.environ.get("PYTHONUTF8") != "1"):
         flags += ["-X", "utf8"]
     for name, flag in (("no_user_site", "-s"), ("no_site", "-S"), ("ignore_environment", "-E"),
                        ("isolated", "-I"), ("safe_path", "-P")):
@@ -498,6 +504,9 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
     except BlockingIOError:
         raise AlgclError(f"a server for these settings already runs ({path}); "
                          "algcl serve --stop ends it") from None
+    with contextlib.suppress(OSError):  # at once: no earlier server's pid for `stop` to find here
+        os.ftruncate(life.fd, 0)
+        os.write(life.fd, f"{os.getpid()}\n".encode())  # for `stop`, where the socket does not answer
     ctrl_c: list[bool] = []
 
     def on_term(*_):
@@ -509,13 +518,12 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
             ctrl_c.append(True)
         raise KeyboardInterrupt
 
-    # Set here, not inherited: a server started from a shell's background job finds SIGINT ignored.
-    previous = signal.signal(signal.SIGTERM, on_term), signal.signal(signal.SIGINT, on_int)
+    previous = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
     try:
+        # Set here, not inherited: a server started from a shell's background job finds SIGINT ignored.
+        signal.signal(signal.SIGTERM, on_term)
+        signal.signal(signal.SIGINT, on_int)
         busy = _Busy(path.with_suffix(".busy"))
-        with contextlib.suppress(OSError):
-            os.ftruncate(life.fd, 0)
-            os.write(life.fd, f"{os.getpid()}\n".encode())  # for `stop`, where the socket does not answer
         with contextlib.suppress(OSError):
             path.unlink()  # a server that died without removing it: the lock was free
         with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
@@ -528,7 +536,7 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
                     s.listen(16)
                     try:
                         _warm()
-                    except BaseException:
+                    except Exception:  # not SIGTERM or Ctrl-C while it loads: those are no failure
                         with contextlib.suppress(OSError):
                             path.with_suffix(".failed").touch(mode=0o600)  # renders start no other soon
                         raise
@@ -576,7 +584,7 @@ def _loop(main, s: socket.socket, path: Path, environ: dict, key: str, idle: flo
         if conn is None:
             continue
         with conn, busy:
-            served, go_on = _answer(main, conn, log)
+            served, go_on = _answer(main, conn, ctrl_c, log)
         if served:
             deadline = time.monotonic() + idle
             _trim(log)
@@ -634,12 +642,14 @@ def _watch_for_hang_up(conn: socket.socket, wake: int, done, lock) -> None:
         done.wait(0.1)  # bytes after the request: not a hang-up
 
 
-def _answer(main, conn: socket.socket, log) -> tuple[bool, bool]:
+def _answer(main, conn: socket.socket, ctrl_c: list, log) -> tuple[bool, bool]:
     """Read one request from *conn* and answer it: whether a command was served, and whether the
-    server goes on (False after a stop request, or after a render its client's hang-up interrupted:
-    the interrupt may have landed anywhere in algcl's state)."""
+    server goes on (False after a stop request, after a render its client's hang-up interrupted (the
+    interrupt may have landed anywhere in algcl's state), or after Ctrl-C on the server: that
+    render's client then gets no answer and runs the render itself)."""
     conn.settimeout(ACK_SECONDS)
     data = b""
+    wake = None
     try:
         while not data.endswith(b"\n") and len(data) <= MAX_REQUEST_BYTES:
             chunk = conn.recv(1 << 16)
@@ -655,33 +665,43 @@ def _answer(main, conn: socket.socket, log) -> tuple[bool, bool]:
             cwd = request["cwd"]
             if not (os.path.isdir(cwd) and os.access(cwd, os.X_OK)):
                 return False, True  # not taken: the client, which is in that folder, runs by itself
+        if not request.get("stop"):
+            wake = os.pipe()  # wakes the hang-up watcher at the end (made here: no files, not taken)
         conn.sendall(ACK)  # a client that gave up waiting has closed: this fails, and it is not run
     except (OSError, ValueError, RecursionError):
+        for fd in wake or ():
+            os.close(fd)
         return False, True
     if request.get("stop"):
         print("algcl: stopped: the server ends", file=log, flush=True)
         reply = {"status": 0, "stdout": "", "stderr": ""}
     else:
         done, lock = threading.Event(), threading.Lock()
-        wake_r, wake_w = os.pipe()
         _hanging_up.clear()
+        watcher = None
         try:
             try:
-                watcher = threading.Thread(target=_watch_for_hang_up, args=(conn, wake_r, done, lock),
+                watcher = threading.Thread(target=_watch_for_hang_up, args=(conn, wake[0], done, lock),
                                            daemon=True)
                 watcher.start()
                 reply = _serve_one(main, request)
             finally:
-                with lock:
-                    done.set()
-                os.write(wake_w, b"x")
-                watcher.join()
-                os.close(wake_r)
-                os.close(wake_w)
-        except KeyboardInterrupt:  # the hang-up's, landing outside the command's own handling
+                try:
+                    with lock:
+                        done.set()
+                    os.write(wake[1], b"x")
+                    if watcher is not None and watcher.ident is not None:
+                        watcher.join()
+                finally:
+                    os.close(wake[0])
+                    os.close(wake[1])
+        except KeyboardInterrupt:  # landing outside the command's own handling (a build, say)
             if not _hanging_up.is_set():
-                raise
+                ctrl_c.append(True)  # Ctrl-C on the server
             reply = {"status": 130, "stdout": "", "stderr": ""}
+        if ctrl_c and not _hanging_up.is_set():
+            print("algcl: interrupted: the server ends; its client renders by itself", file=log, flush=True)
+            return True, False
         argv = request.get("argv")
         command = " ".join(argv) if isinstance(argv, list) and all(isinstance(a, str) for a in argv) else argv
         ending = "; the client hung up: the server ends" if _hanging_up.is_set() else ""
@@ -853,6 +873,11 @@ def _spawn_server(path: Path, environ: dict, idle: float) -> None:
         # Signals this process ignores or blocks (a shell's background job ignores SIGINT) are not
         # the server's.
         signals = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT, signal.SIGPIPE}
+        # A child gets the calling thread's CPU set, which a library loaded since (OpenMP) may have
+        # narrowed: the server's must be the one the key was read with.
+        with contextlib.suppress(AttributeError, OSError, TypeError):
+            if _start_cpus is not None and os.sched_getaffinity(0) != _start_cpus:
+                os.sched_setaffinity(0, _start_cpus)
         try:
             os.posix_spawn(sys.executable, argv, environ, file_actions=actions, setsid=True,
                            setsigdef=signals, setsigmask=())

@@ -11,6 +11,7 @@ import sys
 import tempfile
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -503,3 +504,21 @@ def test_a_started_server_s_files_a_failed_load_and_old_files(env, tmp_path):
         assert _server_pid(socket_path(env).with_suffix(".lock")) == server.proc.pid
     finally:
         server.close()
+
+
+def test_ctrl_c_on_the_server_ends_it_and_its_client_renders_by_itself(server, env, tmp_path):
+    from algcl.server import _locked_by_another
+
+    busy = server.socket[:-5] + ".busy"
+    client = subprocess.Popen([sys.executable, "-m", "algcl.cli", "render", "chmutov-16", "--size",
+                               "2048x2048", "--solver", "sturm", "-o", "big.png"], cwd=tmp_path, env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    while not _locked_by_another(Path(busy)):  # the server took the request
+        assert client.poll() is None
+        time.sleep(0.002)
+    server.proc.send_signal(signal.SIGINT)
+    out, err = client.communicate(timeout=300)
+    assert client.returncode == 0 and err.startswith("big.png: 2048x2048, "), err
+    assert (tmp_path / "big.png").stat().st_size > 0
+    assert server.line() == "algcl: interrupted: the server ends; its client renders by itself"
+    assert server.proc.wait(60) == 0 and not os.path.exists(server.socket)
