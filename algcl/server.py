@@ -31,7 +31,7 @@ render waits for nothing: its output is written first. The server is detached (i
 default handling of the signals its starter ignored, no terminal, none of the caller's open files: a
 caller that reads the render's output through pipes, or holds a lock, is not kept waiting), runs in
 ``/``, appends to a log beside its socket (``.log``), and ends after ``ALGCL_SERVER_IDLE`` seconds
-without a request (`AUTO_IDLE_SECONDS` by default) or once its memory has peaked past
+without a request (`AUTO_IDLE_SECONDS` by default) or once it holds more memory than
 `MAX_SERVER_BYTES`. None starts where `MAX_STARTED_SERVERS` of the user's already run, or where one
 for these settings failed to load within that time (``.failed``). ``ALGCL_SERVER_IDLE=0`` starts
 none; ``ALGCL_NO_SERVER=1`` neither uses nor starts one. ``algcl serve`` runs a server in the
@@ -98,7 +98,7 @@ MAX_IDLE_SECONDS = 1e7  # socket timeouts end near 9e9 s; no server needs more t
 # device, 0.3-0.4 GB of memory with Intel's CPU runtime): settings that change from render to render
 # (a sweep over OpenCL implementations) do not leave a server each.
 MAX_STARTED_SERVERS = 2
-MAX_SERVER_BYTES = 2 << 30  # a server whose memory peaked past this ends after the request
+MAX_SERVER_BYTES = 2 << 30  # a server holding more memory than this ends after the request
 MAX_LOG_BYTES = 1 << 20  # a server's log starts again past this
 # Unix sockets and user ids: where either is missing (Windows), every command runs in its own process.
 SUPPORTED = hasattr(socket, "AF_UNIX") and hasattr(os, "getuid")
@@ -558,8 +558,7 @@ def serve(main, idle: float = IDLE_SECONDS, log=None) -> int:
 def _loop(main, s: socket.socket, path: Path, environ: dict, key: str, idle: float, busy: _Busy,
           ctrl_c: list, log) -> int:
     """The server's requests, one at a time, until it ends (its exit status)."""
-    import resource
-
+    start_peak = _peak_bytes()
     deadline = time.monotonic() + idle  # moved on by requests served, not by connections that say nothing
     while True:
         left = deadline - time.monotonic()
@@ -592,11 +591,27 @@ def _loop(main, s: socket.socket, path: Path, environ: dict, key: str, idle: flo
             return 0
         if not go_on:
             return 0
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
-        if peak > MAX_SERVER_BYTES:
-            print(f"algcl: the server's memory peaked at {peak / 2**30:.1f} GiB: it ends", file=log,
-                  flush=True)
+        held = _memory_bytes(start_peak)
+        if held > MAX_SERVER_BYTES:
+            print(f"algcl: the server holds {held / 2**30:.1f} GiB of memory: it ends", file=log, flush=True)
             return 0
+
+
+def _peak_bytes() -> int:
+    """The process's peak resident memory. It carries over a fork and exec: a server started from a
+    large process begins with that process's peak."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
+
+
+def _memory_bytes(start_peak: int) -> int:
+    """The memory the server holds: resident now (Linux), else its peak's growth past *start_peak*."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return _peak_bytes() - start_peak
 
 
 def _trim(log) -> None:

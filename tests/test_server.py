@@ -522,3 +522,27 @@ def test_ctrl_c_on_the_server_ends_it_and_its_client_renders_by_itself(server, e
     assert (tmp_path / "big.png").stat().st_size > 0
     assert server.line() == "algcl: interrupted: the server ends; its client renders by itself"
     assert server.proc.wait(60) == 0 and not os.path.exists(server.socket)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="a process's resident memory from /proc")
+def test_a_server_started_from_a_large_process_does_not_take_that_process_s_peak_for_its_own(env, tmp_path):
+    """The peak resident size carries over fork and exec (a test session's worker, 2 GB, starting a
+    server): the bound is on what the server holds."""
+    from algcl.server import MAX_SERVER_BYTES
+
+    big = MAX_SERVER_BYTES + (256 << 20)
+    code = (f"import os, sys; x = b'1' * {big}; "  # touched: resident
+            "os.execv(sys.executable, [sys.executable, '-m', 'algcl.cli', 'serve', '--idle', '120'])")
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    server = Server(env, tmp_path, proc=proc)
+    try:
+        assert server.line().startswith("algcl: serving render at")
+        for name in ("a", "b"):
+            done = _algcl(["render", "sphere", "--size", "8x8", "-o", f"{name}.png"], tmp_path, env)
+            assert done.returncode == 0
+            assert server.line().startswith(f"algcl: served 'render sphere --size 8x8 -o {name}.png'")
+        assert proc.poll() is None
+    finally:
+        _algcl(["serve", "--stop"], tmp_path, env)
+        server.close()
