@@ -582,8 +582,12 @@ def _loop(main, s: socket.socket, path: Path, environ: dict, key: str, idle: flo
             return 0
         if conn is None:
             continue
-        with conn, busy:
-            served, go_on = _answer(main, conn, ctrl_c, log)
+        try:
+            with conn, busy:
+                served, go_on = _answer(main, conn, ctrl_c, log)
+        except KeyboardInterrupt:  # Ctrl-C on the server before it took the request: not answered
+            print("algcl: interrupted: the server ends; its client renders by itself", file=log, flush=True)
+            return 0
         if served:
             deadline = time.monotonic() + idle
             _trim(log)

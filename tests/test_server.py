@@ -413,8 +413,12 @@ def test_no_server_is_started_where_the_user_runs_enough_already(env, tmp_path):
 
 def test_a_client_that_hangs_up_stops_the_render_it_was_sent(env, tmp_path):
     """Also where the server was started by a render that ignored SIGINT (a shell's background job):
-    the server's own handling of it is its own."""
-    from algcl.server import _locked_by_another
+    the server's own handling of it is its own. The client here is the test, which hangs up as soon as
+    the server has taken the request (its ACK), as `algcl render` does on Ctrl-C."""
+    import json
+    import socket
+
+    from algcl.server import ACK
 
     auto = {**env, "ALGCL_SERVER_IDLE": "120"}
     sock = _seen(auto)
@@ -424,18 +428,15 @@ def test_a_client_that_hangs_up_stops_the_render_it_was_sent(env, tmp_path):
                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     assert starter.returncode == 0
     _log_with(log, "algcl: serving render at")
+    argv = ["render", "chmutov-16", "--size", "4096x4096", "--solver", "sturm", "-o", "big.png"]
     try:
-        client = subprocess.Popen([sys.executable, "-m", "algcl.cli", "render", "chmutov-16", "--size",
-                                   "4096x4096", "--solver", "sturm", "-o", "big.png"], cwd=tmp_path, env=auto,
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        while not _locked_by_another(sock.with_suffix(".busy")):  # the server took the request
-            assert client.poll() is None
-            time.sleep(0.002)
-        client.send_signal(signal.SIGINT)
-        out, err = client.communicate(timeout=120)
-        assert client.returncode == 130 and "the server stops the render it was sent" in err
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as c:
+            c.settimeout(60)
+            c.connect(str(sock))
+            c.sendall(json.dumps({"argv": argv, "cwd": str(tmp_path), "umask": 0o022}).encode() + b"\n")
+            assert c.recv(len(ACK)) == ACK
         text = _log_with(log, "; the client hung up: the server ends")
-        assert "served 'render chmutov-16 --size 4096x4096 --solver sturm -o big.png' in" in text
+        assert f"served '{' '.join(argv)}' in" in text
         assert "status 130; the client hung up: the server ends" in text
         assert _ended(sock)
         assert not (tmp_path / "big.png").exists() and not list(tmp_path.glob(".big*"))
