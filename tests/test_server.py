@@ -339,7 +339,7 @@ def test_a_started_server_ends_after_its_idle_time(env, tmp_path):
     assert _ended(sock)
 
 
-def test_servers_started_at_once_leave_one_and_a_render_that_comes_while_it_loads_runs_by_itself(env,
+def test_servers_started_at_once_leave_one_and_a_render_that_finds_one_busy_runs_by_itself(env,
                                                                                                   tmp_path):
     from algcl.server import socket_path
 
@@ -362,8 +362,11 @@ def test_servers_started_at_once_leave_one_and_a_render_that_comes_while_it_load
                     p.kill()
                 p.wait(30)
                 p.stderr.close()
-    # The socket is there, and the server busy, before numpy and the device are loaded: a render that
-    # comes then runs in its own process at once; one after the server says it serves is served.
+    # The socket is there, and the server busy, before numpy and the device are loaded (so a render
+    # that comes then runs by itself and starts no other); and a render that finds the server busy
+    # runs in its own process at once (the test holds `.busy`: no race with the loading's end).
+    import fcntl
+
     from algcl.server import _locked_by_another
 
     s = Server(env, tmp_path, proc=subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
@@ -372,13 +375,13 @@ def test_servers_started_at_once_leave_one_and_a_render_that_comes_while_it_load
         while not (sock.exists() and _locked_by_another(sock.with_suffix(".busy"))):
             assert s.proc.poll() is None
             time.sleep(0.002)
-        began = time.monotonic()
-        done = _algcl(["render", "sphere", "--size", "8x8", "-o", "early.png"], tmp_path, env)
-        assert done.returncode == 0 and (tmp_path / "early.png").exists()
         assert s.line().startswith("algcl: serving render at")
+        with open(sock.with_suffix(".busy")) as busy:
+            fcntl.flock(busy, fcntl.LOCK_EX)
+            done = _algcl(["render", "sphere", "--size", "8x8", "-o", "busy.png"], tmp_path, env)
+            assert done.returncode == 0 and (tmp_path / "busy.png").exists()
         assert _algcl(["render", "sphere", "--size", "8x8", "-o", "late.png"], tmp_path, env).returncode == 0
-        assert s.line().startswith("algcl: served 'render sphere --size 8x8 -o late.png'")  # not early.png
-        assert time.monotonic() - began < 60
+        assert s.line().startswith("algcl: served 'render sphere --size 8x8 -o late.png'")  # not busy.png
     finally:
         _algcl(["serve", "--stop"], tmp_path, env)
         s.close()
