@@ -250,10 +250,12 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--probe", action="store_true",
                    help="probe every device (by default only until the default is found)")
     sub.add_parser("surfaces", help="list the shipped surfaces")
+    from .server import IDLE_SECONDS
+
     v = sub.add_parser("serve", help="keep a resident process that later `algcl render` commands run in "
                        "(docs/performance.md: The command-line process)")
-    v.add_argument("--idle", type=float, default=600.0, metavar="SECONDS",
-                   help="end after this long without a request (default: 600)")
+    v.add_argument("--idle", type=float, default=IDLE_SECONDS, metavar="SECONDS",
+                   help=f"end after this long without a request (default: {IDLE_SECONDS:g})")
     v.add_argument("--stop", action="store_true", help="end the server for this environment's settings")
     v.add_argument("--all", action="store_true", help="with --stop: end each of the user's servers")
     return ap

@@ -18,7 +18,8 @@ a relative path, one that finds no server, a server loading or serving another r
 locked), another client talking to it (``.client`` locked), or a server that does not take the
 request within `ACK_SECONDS`; it says nothing of it either, since a served command and its own are
 the same. A server ends within `CHECK_SECONDS` of its files' times changing (algcl's files edited, a
-package installed or removed, the OpenCL loader's folder changed), and takes no request then. Only
+package installed or removed, the OpenCL loader's folder changed); a client with the new times looks
+for another socket. Only
 ``render`` is served, one request at a time. A served render shows no progress bar; Ctrl-C on the
 client hangs up, and the server stops the render there as Ctrl-C stops its own process's (between
 bands of rows), then ends (the interrupt may have landed anywhere in algcl's state).
@@ -415,6 +416,17 @@ def _make_folder(environ: dict | None = None) -> Path:
     return folder
 
 
+def _lock_file(path: Path) -> int:
+    """The server's lock file *path* opened (made where missing, mode 0600); an `AlgclError` where it
+    cannot be."""
+    from .errors import AlgclError
+
+    try:
+        return os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError as exc:
+        raise AlgclError(f"cannot open the server's lock file {path}: {exc.strerror}") from None
+
+
 class _Lock:
     """An exclusive lock on a file that this process holds until `release` (or its end)."""
 
@@ -423,10 +435,7 @@ class _Lock:
 
         from .errors import AlgclError
 
-        try:
-            self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
-        except OSError as exc:
-            raise AlgclError(f"cannot open the server's lock file {path}: {exc.strerror}") from None
+        self.fd = _lock_file(path)
         try:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -449,7 +458,7 @@ class _Busy:
         import fcntl
 
         self.fcntl = fcntl
-        self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+        self.fd = _lock_file(path)
 
     def __enter__(self):
         self.fcntl.flock(self.fd, self.fcntl.LOCK_EX)
@@ -560,6 +569,7 @@ def _loop(main, s: socket.socket, path: Path, environ: dict, key: str, idle: flo
     """The server's requests, one at a time, until it ends (its exit status)."""
     start_peak = _peak_bytes()
     deadline = time.monotonic() + idle  # moved on by requests served, not by connections that say nothing
+    checked = time.monotonic()  # when the files' times were last compared
     while True:
         left = deadline - time.monotonic()
         if left <= 0:
@@ -574,12 +584,16 @@ def _loop(main, s: socket.socket, path: Path, environ: dict, key: str, idle: flo
             print(f"algcl: cannot take a connection: {exc.strerror}", file=log, flush=True)
             time.sleep(0.5)
             continue
-        if socket_path(environ, key) != path:  # only the files' times can have changed
+        # At most once in CHECK_SECONDS, not per request: a client's socket name holds the files'
+        # times as it found them, so one that connects found them unchanged.
+        if time.monotonic() - checked >= CHECK_SECONDS and socket_path(environ, key) != path:
             print("algcl: the settings' files changed (algcl's, the installed packages or the OpenCL "
                   "loader's): the server ends", file=log, flush=True)
             if conn is not None:
                 conn.close()  # unanswered: the client runs by itself
             return 0
+        if time.monotonic() - checked >= CHECK_SECONDS:
+            checked = time.monotonic()
         if conn is None:
             continue
         try:

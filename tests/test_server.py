@@ -550,3 +550,31 @@ def test_a_server_started_from_a_large_process_does_not_take_that_process_s_peak
     finally:
         _algcl(["serve", "--stop"], tmp_path, env)
         server.close()
+
+
+def test_a_server_ends_once_the_files_its_name_holds_change(env, tmp_path):
+    """Within CHECK_SECONDS (and a request's time) of a watched folder's files changing, here the
+    OpenCL loader's folder (OCL_ICD_VENDORS, naming the libraries the default search loads, so the
+    platforms are the same); clients with the new times look for another socket."""
+    from algcl.device import registered_icds
+    from algcl.server import CHECK_SECONDS
+
+    vendors = tmp_path / "vendors"
+    vendors.mkdir()
+    default = {k: v for k, v in env.items() if k not in ("OCL_ICD_VENDORS", "OCL_ICD_FILENAMES")}
+    for i, library in enumerate(registered_icds(default)):
+        (vendors / f"{i}.icd").write_text(library + "\n")
+    env = {**env, "OCL_ICD_VENDORS": str(vendors)}
+    server = Server(env, tmp_path)
+    try:
+        assert _algcl(["render", "sphere", "--size", "8x8", "-o", "a.png"], tmp_path, env).returncode == 0
+        assert server.line().startswith("algcl: served 'render sphere --size 8x8 -o a.png'")
+        (vendors / "README").write_text("not an .icd: the loader passes over it, the name does not\n")
+        began = time.monotonic()
+        alone = _algcl(["render", "sphere", "--size", "8x8", "-o", "b.png"], tmp_path, env)
+        assert alone.returncode == 0 and (tmp_path / "b.png").exists()
+        assert server.line(timeout=CHECK_SECONDS + 60).startswith("algcl: the settings' files changed")
+        assert server.proc.wait(60) == 0 and not os.path.exists(server.socket)
+        assert time.monotonic() - began < CHECK_SECONDS + 60
+    finally:
+        server.close()
